@@ -129,10 +129,12 @@ def plan(sizes, threads, *, ours_python, peers_python, peers_dir, state_dir, rep
             thread_env = {"OMP_NUM_THREADS": str(nt), "OPENBLAS_NUM_THREADS": str(nt),
                           "MKL_NUM_THREADS": str(nt)}
             peer_env = {**thread_env, "PEERS_STATE_DIR": state_dir}
-            # mpm.bench times 3 repeats (median) and has no --repeats option
+            # mpm.bench times 3 repeats (median) and has no --repeats option; the peers have
+            # no pressure projection, so ours runs without it too (particle pressure)
             jobs.append(Job("ours", "mu_i, FLIP, USL", "f64", nt, size,
                             [ours_python, "-m", "mpm.bench", "--size", size, "--threads", str(nt),
-                             "--warmup-time", str(WARMUP_TIME)], thread_env, REPO))
+                             "--warmup-time", str(WARMUP_TIME), "--pressure", "particle"],
+                            thread_env, REPO))
             taichi = os.path.join(peers_dir, "bench_taichi.py")
             for fp in ("f32", "f64"):
                 jobs.append(Job("taichi", "atomic P2G", fp, nt, size,

@@ -24,15 +24,17 @@ import subprocess
 import sys
 import time
 
-from .config import case_from_dict
+from .config import PRESSURES, case_from_dict
 from .run import prepare
 
 COLUMN_W, COLUMN_H, DOMAIN_L, DOMAIN_H = 0.2, 0.14, 1.0, 0.15
 PEERS_E, PEERS_NU, PEERS_RHO = 1.0e6, 0.3, 1600.0      # shared/peers/mpm_common.py
 
 
-def bench_case(n_particles: float, threads: int):
-    """The mu(I) column with about ``n_particles`` particles (2 x 2 per cell)."""
+def bench_case(n_particles: float, threads: int, pressure: str = "particle"):
+    """The mu(I) column with about ``n_particles`` particles (2 x 2 per cell); ``pressure``
+    is ``solver.pressure`` (the peers' codes have no pressure projection: ``particle`` is
+    their algorithm)."""
     spacing = math.sqrt(COLUMN_W * COLUMN_H / n_particles)
     return case_from_dict({
         "column": {"aspect": COLUMN_H / COLUMN_W, "width": COLUMN_W},
@@ -41,14 +43,14 @@ def bench_case(n_particles: float, threads: int):
         "material": {"youngs_modulus": PEERS_E, "poisson_ratio": PEERS_NU, "density": PEERS_RHO,
                      "critical_density": 0.99 * PEERS_RHO},
         "base": {"condition": "free-slip"},
-        "solver": {"shape": "quadratic", "threads": threads},
+        "solver": {"shape": "quadratic", "threads": threads, "pressure": pressure},
     })
 
 
 def measure(n_particles: float, threads: int, steps: int | None = None, warmup: int = 20,
-            repeats: int = 3, warmup_time: float | None = None) -> dict:
+            repeats: int = 3, warmup_time: float | None = None, pressure: str = "particle") -> dict:
     """Time the step loop in this process; returns one JSON-able record."""
-    prepared = prepare(bench_case(n_particles, threads))
+    prepared = prepare(bench_case(n_particles, threads, pressure))
     sim = prepared.simulation
     n = sim.particles.n
     if steps is None:                      # about 2e7 particle-steps per repeat, >= 20 steps
@@ -76,6 +78,7 @@ def measure(n_particles: float, threads: int, steps: int | None = None, warmup: 
         "peak_rss_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
         "model": "mu_i", "shape": "quadratic", "transfer": prepared.case.solver.transfer,
         "flip": prepared.case.solver.flip, "step_order": "usl",
+        "pressure": prepared.case.solver.pressure,
         "cell_size": sim.grid.h, "dt_s": sim.dt, "sort_every": prepared.case.solver.sort_every,
         "machine": platform.processor() or platform.machine(),
         "cpus": os.cpu_count(),
@@ -83,12 +86,13 @@ def measure(n_particles: float, threads: int, steps: int | None = None, warmup: 
 
 
 def run_bench(sizes=(1e4, 1e5, 1e6), threads=(1, 2), steps=None, stream=sys.stdout,
-              warmup_time=None) -> list[dict]:
+              warmup_time=None, pressure: str = "particle") -> list[dict]:
     """One fresh process per (size, threads); prints and returns the JSON records."""
     records = []
     for size in sizes:
         for nt in threads:
-            cmd = [sys.executable, "-m", "mpm.bench", "--size", str(size), "--threads", str(nt)]
+            cmd = [sys.executable, "-m", "mpm.bench", "--size", str(size), "--threads", str(nt),
+                   "--pressure", pressure]
             if steps:
                 cmd += ["--steps", str(steps)]
             if warmup_time is not None:
@@ -108,9 +112,11 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=None)
     parser.add_argument("--warmup-time", type=float, default=None,
                         help="simulated seconds to run before timing (default: 20 steps)")
+    parser.add_argument("--pressure", choices=PRESSURES, default="particle",
+                        help="solver.pressure (default particle, the solver's and the peers')")
     args = parser.parse_args(argv)
     print(json.dumps(measure(args.size, args.threads, args.steps,
-                             warmup_time=args.warmup_time)))
+                             warmup_time=args.warmup_time, pressure=args.pressure)))
     return 0
 
 

@@ -23,6 +23,7 @@ GATES = ("instant", "closed", "lift")
 SHAPES = ("linear", "quadratic")
 TRANSFERS = ("apic", "flip")
 STEP_ORDERS = ("usl",)
+PRESSURES = ("particle", "cell", "linear")
 INITIAL_STRESSES = ("zero", "geostatic")
 
 
@@ -209,6 +210,7 @@ class Solver:
     t_end: float | None = None
     threads: int = 1
     sort_every: int = 50
+    pressure: str = "particle"
     gravity: float = 9.81
     initial_stress: str = "zero"
     damping: float = 0.0
@@ -219,6 +221,7 @@ class Solver:
         _choice("solver.shape", self.shape, SHAPES)
         _choice("solver.step_order", self.step_order, STEP_ORDERS)
         _choice("solver.transfer", self.transfer, TRANSFERS)
+        _choice("solver.pressure", self.pressure, PRESSURES)
         _in_range("solver.flip", self.flip, 0.0, 1.0)
         _positive("solver.pic_time", self.pic_time, allow_none=True)
         _positive("solver.pic_viscosity", self.pic_viscosity, allow_none=True)
@@ -358,7 +361,7 @@ def seed_preset(aspect: float = 0.7) -> Case:
         "base": {"condition": "free-slip"},
         "gate": {"mode": "instant"},
         "solver": {"shape": "linear", "transfer": "flip", "flip": 1.0, "dt": 3e-6, "t_end": 1.0,
-                   "initial_stress": "zero",
+                   "initial_stress": "zero", "pressure": "particle",
                    "stop_at_rest": False},
     })
 

@@ -79,7 +79,7 @@ def prepare(case: Case) -> Prepared:
     sim = Simulation(grid, particles, mat, dt=dt, transfer=sol.transfer, flip=flip, gravity=sol.gravity,
                      base=case.base.condition, base_friction=case.base.friction, gate_x=gate_x,
                      gate_speed=gate_speed, damping=sol.damping, threads=sol.threads,
-                     sort_every=sol.sort_every)
+                     sort_every=sol.sort_every, pressure=sol.pressure)
     tau_c = math.sqrt(H0 / sol.gravity) if sol.gravity > 0 else 0.1
     t_end = sol.t_end if sol.t_end is not None else 10.0 * tau_c
     series_dt = case.output.series_dt if case.output.series_dt is not None else tau_c / 20.0

@@ -18,6 +18,8 @@ from .particles import Particles
 
 BASE_CODES = {name: code for code, name in enumerate(("no-slip", "coulomb", "free-slip"))}
 assert set(BASE_CODES) == set(BASES)
+PRESSURE_CODES = {"particle": _core.PRESSURE_PARTICLE, "cell": _core.PRESSURE_CELL,
+                  "linear": _core.PRESSURE_LINEAR}
 
 
 class SimulationError(RuntimeError):
@@ -51,18 +53,25 @@ class Simulation:
     sort_every : int
         Sort the particles by cell every that many steps inside the loop (0: never); the
         arrays are handed back in their original order after each :meth:`advance`.
+    pressure : str
+        ``particle`` (each particle's own pressure) or ``cell`` (after every stress update
+        the pressure of the particles that carry stress is replaced by its mass-weighted
+        mean over their grid cell, ``mpm/src/pressure.c``; Mast et al. 2012).
     """
 
     def __init__(self, grid: GridSpec, particles: Particles, material: Material, *, dt: float,
                  transfer: str = "flip", flip: float = 1.0, gravity: float = 9.81, base: str = "no-slip",
                  base_friction: float = 0.0, gate_x: float = math.inf, gate_speed: float = 0.0,
-                 damping: float = 0.0, threads: int = 1, sort_every: int = 50):
+                 damping: float = 0.0, threads: int = 1, sort_every: int = 50,
+                 pressure: str = "particle"):
         limit = stable_dt(material, grid.h)
         if not dt > 0 or dt > limit:
             raise ValueError(f"solver.dt = {dt:.4g} s exceeds the stable limit h / c_p = {limit:.4g} s "
                              f"(h = {grid.h:g} m, c_p = {material.p_wave_speed:.4g} m/s)")
         if transfer not in TRANSFER_CODES:
             raise ValueError(f"transfer must be one of {', '.join(TRANSFER_CODES)} (got {transfer!r})")
+        if pressure not in PRESSURE_CODES:
+            raise ValueError(f"pressure must be one of {', '.join(PRESSURE_CODES)} (got {pressure!r})")
         if base not in BASE_CODES:
             raise ValueError(f"base must be one of {', '.join(BASE_CODES)} (got {base!r})")
         self.grid, self.particles, self.material = grid, particles, material
@@ -75,7 +84,7 @@ class Simulation:
             "gate_x": float(gate_x), "gate_y0": -math.inf if gate_speed == 0 else 0.0,
             "gate_speed": float(gate_speed), "gravity": float(gravity), "damping": float(damping),
             "dt": self.dt, "flip": float(flip), "threads": self.threads,
-            "sort_every": int(sort_every),
+            "sort_every": int(sort_every), "pressure": PRESSURE_CODES[pressure],
         }
         self.g_node = np.zeros((grid.n_nodes, _core.G_NF))
         self.g_work = np.zeros(max(self.threads - 1, 0) * grid.n_nodes * _core.G_NF)

@@ -55,7 +55,7 @@ def test_plan_interleaves_and_passes_repeats(fake_peers):
     for j in jobs:
         if j.code == "ours":
             assert "--repeats" not in j.cmd and j.env["OMP_NUM_THREADS"] == str(j.threads)
-            assert j.cmd[-2:] == ["--warmup-time", "0.02"]
+            assert j.cmd[-4:] == ["--warmup-time", "0.02", "--pressure", "particle"]
         else:
             assert j.cmd[-2:] == ["--repeats", "5"] and j.env["PEERS_STATE_DIR"] == "/s"
         if j.code == "taichi":

@@ -84,13 +84,22 @@ def _cell_means(y, values, h):
     return keys, np.array([values[cells == k].mean() for k in keys])
 
 
-@pytest.mark.parametrize("shape", ["linear", "quadratic"])
-def test_geostatic_stress_with_gate_closed(tmp_path, shape):
+CONSTANT_FIT_SURFACE = pytest.mark.xfail(strict=True, reason=(
+    "solver.pressure = 'cell' puts one pressure on both particle rows of the surface cell, so "
+    "the hydrostatic gradient inside it must be carried by the deviator, above mu_s p there: "
+    "the rows separate and the kinetic energy grows (1e-6 to 6e-5 J/m from 0.02 to 0.3 s; at "
+    "rest with a Drucker-Prager friction of 0.6). The linear fit keeps the gradient."))
+
+
+@pytest.mark.parametrize("shape,pressure", [
+    ("linear", "particle"), ("quadratic", "particle"), ("quadratic", "linear"),
+    pytest.param("quadratic", "cell", marks=CONSTANT_FIT_SURFACE)])
+def test_geostatic_stress_with_gate_closed(tmp_path, shape, pressure):
     """Gate closed, zero initial stress, settled with grid damping: sigma_yy = -rho g (H - y)
     within 5 % per cell row, from two cells below the top down to the base, and nothing
     passes the gate. (Without the mirror fold of mpm/src/grid.c the quadratic spline's two
     lowest cells were up to 30 % off.)"""
-    case = _closed_column(shape)
+    case = _closed_column(shape, pressure=pressure)
     metrics = run_case(case, tmp_path / "run", progress=False)
     final = np.load(tmp_path / "run" / "final.npz")
     x, s = final["x"], final["stress"]

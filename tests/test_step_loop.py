@@ -27,6 +27,8 @@ CASES = {
                                             "solver": {"transfer": "apic"}},
     "axisym no-slip": {"column": {"geometry": "axisym"}},
     "linear spline": {"solver": {"shape": "linear"}},
+    "cell-averaged pressure": {"solver": {"pressure": "cell"}},
+    "linear-fit cell pressure": {"solver": {"pressure": "linear"}},
 }
 
 
@@ -57,6 +59,8 @@ def _compose_whole_grid_steps(sim, steps):
         _core.grid_update(sim.g_node, s, sim.t)
         status, bad = _core.g2p(pt, sim.g_node, s)
         assert status == _core.STATUS_OK, bad
+        if s["pressure"] != _core.PRESSURE_PARTICLE:
+            _core.pressure_average(pt, s)
         sim.t += sim.dt
 
 

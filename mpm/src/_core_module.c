@@ -145,12 +145,13 @@ static PyObject *py_advance(PyObject *self, PyObject *args)
     long n_steps;
     mpm_grid g; mpm_material m; mpm_bc bc; mpm_particles p;
     double *g_node, *g_work, dt, flip, t0;
-    int threads, sort_every;
+    int threads, sort_every, pressure;
     if (!PyArg_ParseTuple(args, "OOOO!dl", &ptup, &gn_obj, &gw_obj, &PyDict_Type, &s, &t0, &n_steps))
         return NULL;
     if (parse_particles(ptup, &p) || parse_grid(s, &g) || parse_material(s, &m)
         || parse_bc(s, &bc) || parse_threads(s, &threads) || get_double(s, "dt", &dt)
         || get_double(s, "flip", &flip) || get_int(s, "sort_every", &sort_every)
+        || get_int(s, "pressure", &pressure)
         || parse_grid_buffers(gn_obj, gw_obj, &g, threads, &g_node, &g_work))
         return NULL;
     long done = 0;
@@ -158,7 +159,7 @@ static PyObject *py_advance(PyObject *self, PyObject *args)
     int status;
     Py_BEGIN_ALLOW_THREADS
     status = mpm_advance(&g, &m, &bc, &p, g_node, g_work, t0, dt, flip, n_steps, threads,
-                         sort_every, &done, &bad);
+                         sort_every, pressure, &done, &bad);
     Py_END_ALLOW_THREADS
     if (status == STATUS_NO_MEMORY) return PyErr_NoMemory();
     return Py_BuildValue("iln", status, done, (Py_ssize_t)bad);
@@ -266,6 +267,40 @@ static PyObject *py_stress_update(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+static PyObject *py_pressure_average(PyObject *self, PyObject *args)
+{
+    PyObject *ptup, *s;
+    mpm_grid g; mpm_material m; mpm_particles p;
+    int threads, mode;
+    if (!PyArg_ParseTuple(args, "OO!", &ptup, &PyDict_Type, &s) || parse_particles(ptup, &p)
+        || parse_grid(s, &g) || parse_material(s, &m) || parse_threads(s, &threads)
+        || get_int(s, "pressure", &mode))
+        return NULL;
+    if (mode != PRESSURE_CELL && mode != PRESSURE_LINEAR) {
+        PyErr_SetString(PyExc_ValueError, "settings['pressure'] must be PRESSURE_CELL or PRESSURE_LINEAR");
+        return NULL;
+    }
+    if (threads > 256) threads = 256;
+    double *c_work = PyMem_RawMalloc(sizeof(double) * P_WORK * (size_t)g.nx * (size_t)g.ny * (size_t)threads);
+    if (c_work == NULL) return PyErr_NoMemory();
+    mpm_box tbox[256];
+    ptrdiff_t bad = -1;
+    int status;
+    Py_BEGIN_ALLOW_THREADS
+    status = mpm_check_inside(&g, &p, &bad);
+    if (status == STATUS_OK) {
+        mpm_particle_boxes(&g, &p, threads, tbox);
+        mpm_pressure_average(&g, &m, &p, mode, c_work, threads, tbox);
+    }
+    Py_END_ALLOW_THREADS
+    PyMem_RawFree(c_work);
+    if (status != STATUS_OK) {
+        PyErr_Format(PyExc_ValueError, "particle %zd is not inside the grid", (Py_ssize_t)bad);
+        return NULL;
+    }
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"advance", py_advance, METH_VARARGS,
      "advance(particles, g_node, g_work, settings, t0, n_steps) -> (status, steps_done, bad)"},
@@ -276,6 +311,8 @@ static PyMethodDef methods[] = {
     {"g2p", py_g2p, METH_VARARGS, "g2p(particles, g_node, settings) -> (status, bad)"},
     {"stress_update", py_stress_update, METH_VARARGS,
      "stress_update(stress (n,4), L (n,4), hoop_rate (n,), rho (n,), settings) in place"},
+    {"pressure_average", py_pressure_average, METH_VARARGS,
+     "pressure_average(particles, settings): the projected pressure (settings['pressure']), in place"},
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef moduledef = {PyModuleDef_HEAD_INIT, "_core",
@@ -291,5 +328,8 @@ PyMODINIT_FUNC PyInit__core(void)
     PyModule_AddIntConstant(mod, "STATUS_LEFT_GRID", STATUS_LEFT_GRID);
     PyModule_AddIntConstant(mod, "STATUS_NONFINITE", STATUS_NONFINITE);
     PyModule_AddIntConstant(mod, "STATUS_NO_MEMORY", STATUS_NO_MEMORY);
+    PyModule_AddIntConstant(mod, "PRESSURE_PARTICLE", PRESSURE_PARTICLE);
+    PyModule_AddIntConstant(mod, "PRESSURE_CELL", PRESSURE_CELL);
+    PyModule_AddIntConstant(mod, "PRESSURE_LINEAR", PRESSURE_LINEAR);
     return mod;
 }

@@ -6,16 +6,18 @@
  *   1. p2g          mass, momentum, internal force and gravity to the grid
  *   2. grid_update  nodal velocities with gravity and the boundary conditions
  *   3. g2p          velocities and positions back to particles; J and stress updated last
+ *   4. pressure     (pressure = "cell" or "linear" only) the pressure projected
  * Only the active region is touched: the support box of the particles grown by its mirror
  * images. G2P hands each thread's new box to the next P2G, and P2G clears the union of the
  * last region and the new one, so every node outside the region stays zero.
- * The workspace (sort buffers) is allocated once per call, never inside the step.
+ * The workspace (sort buffers, cell sums) is allocated once per call, never inside the step.
  */
+#include <stdlib.h>
 #include "mpm.h"
 
 int mpm_advance(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc, mpm_particles *p,
             double *g_node, double *g_work, double t0, double dt, double flip, long n_steps,
-            int threads, int sort_every, long *steps_done, ptrdiff_t *bad)
+            int threads, int sort_every, int pressure, long *steps_done, ptrdiff_t *bad)
 {
     const int nt = threads < 1 ? 1 : threads > 256 ? 256 : threads;
     mpm_box tbox[256];
@@ -30,8 +32,17 @@ int mpm_advance(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc, mpm_
         *steps_done = 0;
         return status;
     }
+    double *c_work = NULL;
+    if (pressure != PRESSURE_PARTICLE) {
+        c_work = malloc(sizeof(double) * P_WORK * (size_t)g->nx * (size_t)g->ny * (size_t)nt);
+        if (c_work == NULL) {
+            *steps_done = 0;
+            return STATUS_NO_MEMORY;
+        }
+    }
     if (sorting) {
         if (mpm_sorter_init(&sorter, g, p->n) != 0) {
+            free(c_work);
             *steps_done = 0;
             return STATUS_NO_MEMORY;
         }
@@ -53,7 +64,9 @@ int mpm_advance(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc, mpm_
         status = mpm_g2p_boxed(g, m, p, g_node, dt, flip, nt, bad, tbox);
         last = region;
         if (status != STATUS_OK) break;
+        if (c_work != NULL) mpm_pressure_average(g, m, p, pressure, c_work, nt, tbox);
     }
+    free(c_work);
     if (sorting) {
         if (*bad >= 0) *bad = sorter.order[*bad];
         mpm_unsort(p, &sorter, nt);
