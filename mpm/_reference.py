@@ -209,9 +209,8 @@ def g2p(particles, g_node, s):
 
 def pressure_average(particles, s):
     """Twin of ``_core.pressure_average``: the stress with each particle's pressure replaced
-    by the mass-weighted least-squares fit over its cell (a constant for ``pressure`` = 1,
-    linear for 2, its slope over the directions of spread > 1e-2 cell^2) of the cell's
-    particles that carry stress, given to them."""
+    by the mass-weighted linear least-squares fit (its slope over the directions of spread
+    > 1e-2 cell^2) over the particles of its cell that carry stress, given to them."""
     x, v, st, mass, vol0, J, C = particles
     nx, ny = s["nx"], s["ny"]
     gx, gy = (x[:, 0] - s["ox"]) / s["h"], (x[:, 1] - s["oy"]) / s["h"]
@@ -224,18 +223,16 @@ def pressure_average(particles, s):
     total = lambda w: np.bincount(cell, np.where(carries, w, 0.0), nx * ny)[cell]
     m = np.where(carries, total(mass), 1.0)
     pc = total(mass * p) / m
-    fit = pc
-    if s["pressure"] == 2:
-        xc, yc = total(mass * xi) / m, total(mass * eta) / m
-        C = np.empty((len(x), 2, 2))
-        C[:, 0, 0] = total(mass * xi * xi) / m - xc * xc
-        C[:, 0, 1] = C[:, 1, 0] = total(mass * xi * eta) / m - xc * yc
-        C[:, 1, 1] = total(mass * eta * eta) / m - yc * yc
-        r = np.stack([total(mass * p * xi) / m - pc * xc, total(mass * p * eta) / m - pc * yc], 1)
-        lam, vec = np.linalg.eigh(C)                       # the pseudo-inverse over spreads > 1e-2
-        inv = np.where(lam > 1e-2, 1.0 / np.where(lam > 1e-2, lam, 1.0), 0.0)
-        b = np.einsum("pij,pj,pkj,pk->pi", vec, inv, vec, r)
-        fit = pc + b[:, 0] * (xi - xc) + b[:, 1] * (eta - yc)
+    xc, yc = total(mass * xi) / m, total(mass * eta) / m
+    C = np.empty((len(x), 2, 2))
+    C[:, 0, 0] = total(mass * xi * xi) / m - xc * xc
+    C[:, 0, 1] = C[:, 1, 0] = total(mass * xi * eta) / m - xc * yc
+    C[:, 1, 1] = total(mass * eta * eta) / m - yc * yc
+    r = np.stack([total(mass * p * xi) / m - pc * xc, total(mass * p * eta) / m - pc * yc], 1)
+    lam, vec = np.linalg.eigh(C)                       # the pseudo-inverse over spreads > 1e-2
+    inv = np.where(lam > 1e-2, 1.0 / np.where(lam > 1e-2, lam, 1.0), 0.0)
+    b = np.einsum("pij,pj,pkj,pk->pi", vec, inv, vec, r)
+    fit = pc + b[:, 0] * (xi - xc) + b[:, 1] * (eta - yc)
     out = st.copy()
     shift = np.where(carries, p - fit, 0.0)
     out[:, [0, 1, 3]] += shift[:, None]

@@ -23,7 +23,7 @@ GATES = ("instant", "closed", "lift")
 SHAPES = ("linear", "quadratic")
 TRANSFERS = ("apic", "flip")
 STEP_ORDERS = ("usl",)
-PRESSURES = ("particle", "cell", "linear")
+PRESSURES = ("particle", "linear")
 INITIAL_STRESSES = ("zero", "geostatic")
 
 

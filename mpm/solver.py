@@ -18,8 +18,7 @@ from .particles import Particles
 
 BASE_CODES = {name: code for code, name in enumerate(("no-slip", "coulomb", "free-slip"))}
 assert set(BASE_CODES) == set(BASES)
-PRESSURE_CODES = {"particle": _core.PRESSURE_PARTICLE, "cell": _core.PRESSURE_CELL,
-                  "linear": _core.PRESSURE_LINEAR}
+PRESSURE_CODES = {"particle": _core.PRESSURE_PARTICLE, "linear": _core.PRESSURE_LINEAR}
 
 
 class SimulationError(RuntimeError):
@@ -54,9 +53,9 @@ class Simulation:
         Sort the particles by cell every that many steps inside the loop (0: never); the
         arrays are handed back in their original order after each :meth:`advance`.
     pressure : str
-        ``particle`` (each particle's own pressure) or ``cell`` (after every stress update
+        ``particle`` (each particle's own pressure) or ``linear`` (after every stress update
         the pressure of the particles that carry stress is replaced by its mass-weighted
-        mean over their grid cell, ``mpm/src/pressure.c``; Mast et al. 2012).
+        linear least-squares fit over their grid cell, ``mpm/src/pressure.c``).
     """
 
     def __init__(self, grid: GridSpec, particles: Particles, material: Material, *, dt: float,

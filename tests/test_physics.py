@@ -84,16 +84,8 @@ def _cell_means(y, values, h):
     return keys, np.array([values[cells == k].mean() for k in keys])
 
 
-CONSTANT_FIT_SURFACE = pytest.mark.xfail(strict=True, reason=(
-    "solver.pressure = 'cell' puts one pressure on both particle rows of the surface cell, so "
-    "the hydrostatic gradient inside it must be carried by the deviator, above mu_s p there: "
-    "the rows separate and the kinetic energy grows (1e-6 to 6e-5 J/m from 0.02 to 0.3 s; at "
-    "rest with a Drucker-Prager friction of 0.6). The linear fit keeps the gradient."))
-
-
 @pytest.mark.parametrize("shape,pressure", [
-    ("linear", "particle"), ("quadratic", "particle"), ("quadratic", "linear"),
-    pytest.param("quadratic", "cell", marks=CONSTANT_FIT_SURFACE)])
+    ("linear", "particle"), ("quadratic", "particle"), ("quadratic", "linear")])
 def test_geostatic_stress_with_gate_closed(tmp_path, shape, pressure):
     """Gate closed, zero initial stress, settled with grid damping: sigma_yy = -rho g (H - y)
     within 5 % per cell row, from two cells below the top down to the base, and nothing

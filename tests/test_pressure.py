@@ -1,5 +1,5 @@
-"""The projected pressure (``solver.pressure = "cell"`` or ``"linear"``, mpm/src/pressure.c):
-the C kernel against its numpy twin, and the properties that define each fit."""
+"""The linear-fit cell pressure (``solver.pressure = "linear"``, mpm/src/pressure.c): the C
+kernel against its numpy twin, and the properties that define the fit."""
 from __future__ import annotations
 
 import numpy as np
@@ -12,7 +12,7 @@ from mpm.run import prepare
 
 from helpers import random_cloud, simulation
 
-MODES = {"cell": _core.PRESSURE_CELL, "linear": _core.PRESSURE_LINEAR}
+MODES = {"linear": _core.PRESSURE_LINEAR}
 
 
 def _cloud(model, mode, threads=1, seed=5):
@@ -72,8 +72,6 @@ def test_projection_keeps_deviator_and_cell_mean_and_spares_the_disconnected(mod
         inside = (cells == c) & carries
         mixed += bool(np.any((cells == c) & ~carries))
         mean = np.sum(p.mass[inside] * p0[inside]) / np.sum(p.mass[inside])
-        if mode == "cell":                                                # one pressure per cell
-            assert_allclose(p1[inside], mean, rtol=1e-12)
         assert_allclose(np.sum(p.mass[inside] * p1[inside]) / np.sum(p.mass[inside]), mean,
                         rtol=1e-10, atol=1e-9)                            # the cell's mean kept
     assert mixed > 20                                                     # also where both kinds meet
@@ -98,21 +96,30 @@ def test_a_checkerboard_is_removed(mode):
     assert_allclose(p.stress[:, 2], 50.0 * sign, rtol=1e-14)
 
 
-def test_the_linear_fit_keeps_a_hydrostatic_gradient_and_the_constant_fit_does_not():
-    """p = rho g (H - y) on a 2 x 2 lattice: the linear fit keeps it to round-off; the
-    constant fit puts the cell's mean on both rows, +-rho g h / 4 off."""
-    for mode, bound in (("linear", 1e-9), ("cell", None)):
-        p, d, settings = _column(mode)
-        h = 2 * d
-        want = 1500 * 9.81 * (0.05 - p.x[:, 1])
-        p.stress[:] = 0.0
-        p.stress[:, [0, 1, 3]] = -want[:, None]
-        _core.pressure_average(p.as_tuple(), settings)
-        err = np.abs(_pressure(p.stress) - want) / (1500 * 9.81 * h / 4)
-        if bound is None:
-            assert_allclose(err, 1.0, rtol=1e-9)
-        else:
-            assert err.max() < bound
+def test_the_fit_keeps_a_hydrostatic_gradient():
+    """p = rho g (H - y) on a 2 x 2 lattice stays to round-off (a constant per cell would
+    put the cell's mean on both rows, rho g h / 4 off)."""
+    p, d, settings = _column("linear")
+    want = 1500 * 9.81 * (0.05 - p.x[:, 1])
+    p.stress[:] = 0.0
+    p.stress[:, [0, 1, 3]] = -want[:, None]
+    _core.pressure_average(p.as_tuple(), settings)
+    assert_allclose(_pressure(p.stress), want, rtol=1e-12, atol=1e-9)
+
+
+def test_a_single_row_in_a_cell_gets_no_slope_across_it():
+    """Two particles side by side in one cell: the fit along the row is exact (two values),
+    and no slope is fitted across it from a spread of zero."""
+    rng = np.random.default_rng(1)
+    grid = make_grid("quadratic", "plane", 0.01, 0.3, 0.2)
+    cloud = random_cloud(rng, 2, grid)
+    cloud.x[:] = [[0.1025, 0.1050], [0.1075, 0.1050]]
+    cloud.J[:] = 1.0
+    cloud.stress[:] = [[-100.0, -100.0, 5.0, -100.0], [-300.0, -300.0, 0.0, -300.0]]
+    sim = simulation(cloud, pressure="linear")
+    before = cloud.stress.copy()
+    _core.pressure_average(cloud.as_tuple(), sim.settings)
+    assert_allclose(cloud.stress, before, rtol=1e-12)
 
 
 @pytest.mark.parametrize("mode", MODES)
@@ -136,10 +143,9 @@ def test_projected_pressure_is_used_by_the_step_loop():
     spec = {"column": {"aspect": 1.4, "width": 0.1}, "domain": {"cells_per_width": 10},
             "solver": {"t_end": 0.05}}
     runs = {}
-    for pressure in ("particle", "cell", "linear"):
+    for pressure in ("particle", "linear"):
         prepared = prepare(case_from_dict(spec | {"solver": spec["solver"] | {"pressure": pressure}}))
         sim = prepared.simulation
         sim.advance(sim.steps_until(0.05))
         runs[pressure] = sim.particles.x.copy()
-    assert not np.allclose(runs["particle"], runs["cell"])
     assert not np.allclose(runs["particle"], runs["linear"])

@@ -27,7 +27,6 @@ CASES = {
                                             "solver": {"transfer": "apic"}},
     "axisym no-slip": {"column": {"geometry": "axisym"}},
     "linear spline": {"solver": {"shape": "linear"}},
-    "cell-averaged pressure": {"solver": {"pressure": "cell"}},
     "linear-fit cell pressure": {"solver": {"pressure": "linear"}},
 }
 

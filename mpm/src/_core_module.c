@@ -271,15 +271,10 @@ static PyObject *py_pressure_average(PyObject *self, PyObject *args)
 {
     PyObject *ptup, *s;
     mpm_grid g; mpm_material m; mpm_particles p;
-    int threads, mode;
+    int threads;
     if (!PyArg_ParseTuple(args, "OO!", &ptup, &PyDict_Type, &s) || parse_particles(ptup, &p)
-        || parse_grid(s, &g) || parse_material(s, &m) || parse_threads(s, &threads)
-        || get_int(s, "pressure", &mode))
+        || parse_grid(s, &g) || parse_material(s, &m) || parse_threads(s, &threads))
         return NULL;
-    if (mode != PRESSURE_CELL && mode != PRESSURE_LINEAR) {
-        PyErr_SetString(PyExc_ValueError, "settings['pressure'] must be PRESSURE_CELL or PRESSURE_LINEAR");
-        return NULL;
-    }
     if (threads > 256) threads = 256;
     double *c_work = PyMem_RawMalloc(sizeof(double) * P_WORK * (size_t)g.nx * (size_t)g.ny * (size_t)threads);
     if (c_work == NULL) return PyErr_NoMemory();
@@ -290,7 +285,7 @@ static PyObject *py_pressure_average(PyObject *self, PyObject *args)
     status = mpm_check_inside(&g, &p, &bad);
     if (status == STATUS_OK) {
         mpm_particle_boxes(&g, &p, threads, tbox);
-        mpm_pressure_average(&g, &m, &p, mode, c_work, threads, tbox);
+        mpm_pressure_average(&g, &m, &p, c_work, threads, tbox);
     }
     Py_END_ALLOW_THREADS
     PyMem_RawFree(c_work);
@@ -312,7 +307,7 @@ static PyMethodDef methods[] = {
     {"stress_update", py_stress_update, METH_VARARGS,
      "stress_update(stress (n,4), L (n,4), hoop_rate (n,), rho (n,), settings) in place"},
     {"pressure_average", py_pressure_average, METH_VARARGS,
-     "pressure_average(particles, settings): the projected pressure (settings['pressure']), in place"},
+     "pressure_average(particles, settings): the linear-fit cell pressure, in place"},
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef moduledef = {PyModuleDef_HEAD_INIT, "_core",
@@ -329,7 +324,6 @@ PyMODINIT_FUNC PyInit__core(void)
     PyModule_AddIntConstant(mod, "STATUS_NONFINITE", STATUS_NONFINITE);
     PyModule_AddIntConstant(mod, "STATUS_NO_MEMORY", STATUS_NO_MEMORY);
     PyModule_AddIntConstant(mod, "PRESSURE_PARTICLE", PRESSURE_PARTICLE);
-    PyModule_AddIntConstant(mod, "PRESSURE_CELL", PRESSURE_CELL);
     PyModule_AddIntConstant(mod, "PRESSURE_LINEAR", PRESSURE_LINEAR);
     return mod;
 }

@@ -155,17 +155,17 @@ void mpm_sort_by_cell(const mpm_grid *g, mpm_particles *p, mpm_sorter *s, int th
 void mpm_unsort(mpm_particles *p, mpm_sorter *s, int threads);      /* the caller's order */
 
 /* pressure.c: the pressure of each particle that carries stress replaced by the
- * mass-weighted least-squares fit over its grid cell, a constant (PRESSURE_CELL) or linear
- * (PRESSURE_LINEAR); c_work holds P_WORK nx ny doubles per thread, and thread t's particles
- * (tile n t / T .. n (t + 1) / T) must have their cells inside tbox[t] */
-enum { PRESSURE_PARTICLE = 0, PRESSURE_CELL = 1, PRESSURE_LINEAR = 2 };
+ * mass-weighted linear least-squares fit over its grid cell (PRESSURE_LINEAR); c_work holds
+ * P_WORK nx ny doubles per thread, and thread t's particles (tile n t / T .. n (t + 1) / T)
+ * must have their cells inside tbox[t] */
+enum { PRESSURE_PARTICLE = 0, PRESSURE_LINEAR = 1 };
 #define P_WORK 9
 void mpm_pressure_average(const mpm_grid *g, const mpm_material *m, mpm_particles *p,
-                          int mode, double *c_work, int threads, const mpm_box *tbox);
+                          double *c_work, int threads, const mpm_box *tbox);
 
 /* step.c: n_steps of USL; returns STATUS_* (or STATUS_NO_MEMORY) and the steps done.
  * sort_every > 0 sorts the particles by cell every that many steps (they are handed back
- * in the caller's order); 0 never sorts. pressure = PRESSURE_CELL / PRESSURE_LINEAR projects
+ * in the caller's order); 0 never sorts. pressure = PRESSURE_LINEAR projects
  * the pressure after every stress update (pressure.c). */
 int mpm_advance(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc, mpm_particles *p,
             double *g_node, double *g_work, double t0, double dt, double flip, long n_steps,

@@ -1,19 +1,20 @@
 /*
- * pressure.c -- the projected pressure (solver.pressure = "cell" or "linear"), after each
- * step's stress update.
+ * pressure.c -- the projected pressure (solver.pressure = "linear"), after each step's
+ * stress update.
  *
  * The pressure of a particle comes from its own elastic volume change, which in a flowing
  * layer is a few 1e-6 and smaller than the particle-to-particle noise of div v: under the
  * mu(I) model's stress-free branch (trial p <= 0 gives s = 0) that noise is clipped on one
  * side only, so the pressure ratchets down and most of the flowing mass goes stress-free
  * (benchmarks/results/convergence_2026-12-14.md, session 4). The projection replaces each
- * particle's pressure by the mass-weighted least-squares fit over its grid cell (the
- * discontinuous pressure of mixed finite elements; in MPM the cell-averaged volumetric
- * measures of Mast et al. 2012, Comput. Methods Appl. Mech. Eng. 231:5351, and Coombs et
- * al. 2018, Comput. Methods Appl. Mech. Eng. 333:1):
+ * particle's pressure by the mass-weighted linear least-squares fit over its grid cell (a
+ * discontinuous linear pressure, as in mixed finite elements; in MPM compare the
+ * cell-averaged volumetric measures of Mast et al. 2012, Comput. Methods Appl. Mech. Eng.
+ * 231:5351, and Coombs et al. 2018, Comput. Methods Appl. Mech. Eng. 333:1, which are
+ * constant per cell):
  *
- *   cell:    p_fit = p_c = sum m_p p_p / sum m_p                      (a constant per cell)
- *   linear:  p_fit = p_c + b . (x_p - x_c), x_c the cell's mass centre and b the slope of
+ *   p_c = sum m_p p_p / sum m_p,
+ *   p_fit = p_c + b . (x_p - x_c), x_c the cell's mass centre and b the slope of
  *            the weighted fit, C b = sum m_p p_p (x_p - x_c) / sum m_p with
  *            C = sum m_p (x_p - x_c)(x_p - x_c)^T / sum m_p, solved over the directions
  *            in which the particles spread (linear_slope): a cell whose particles lie on
@@ -102,7 +103,7 @@ static inline void linear_slope(double cxx, double cxy, double cyy, double rx, d
 }
 
 void mpm_pressure_average(const mpm_grid *g, const mpm_material *m, mpm_particles *p,
-                          int mode, double *c_work, int threads, const mpm_box *tbox)
+                          double *c_work, int threads, const mpm_box *tbox)
 {
     const int nt = threads > 0 ? threads : 1;
     const ptrdiff_t nn = (ptrdiff_t)g->nx * g->ny;
@@ -140,14 +141,11 @@ void mpm_pressure_average(const mpm_grid *g, const mpm_material *m, mpm_particle
             }
             if (!(c[0] > 0.0)) continue;        /* not reached: the particle adds its own mass */
             const double inv = 1.0 / c[0], pc = c[6] * inv;
-            double fit = pc;
-            if (mode == PRESSURE_LINEAR) {
-                const double xc = c[1] * inv, yc = c[2] * inv;
-                double b[2];
-                linear_slope(c[3] * inv - xc * xc, c[4] * inv - xc * yc, c[5] * inv - yc * yc,
-                             c[7] * inv - pc * xc, c[8] * inv - pc * yc, b);
-                fit += b[0] * (xi - xc) + b[1] * (eta - yc);
-            }
+            const double xc = c[1] * inv, yc = c[2] * inv;
+            double b[2];
+            linear_slope(c[3] * inv - xc * xc, c[4] * inv - xc * yc, c[5] * inv - yc * yc,
+                         c[7] * inv - pc * xc, c[8] * inv - pc * yc, b);
+            const double fit = pc + b[0] * (xi - xc) + b[1] * (eta - yc);
             const double shift = particle_pressure(s) - fit;
             s[0] += shift;
             s[1] += shift;

@@ -6,7 +6,7 @@
  *   1. p2g          mass, momentum, internal force and gravity to the grid
  *   2. grid_update  nodal velocities with gravity and the boundary conditions
  *   3. g2p          velocities and positions back to particles; J and stress updated last
- *   4. pressure     (pressure = "cell" or "linear" only) the pressure projected
+ *   4. pressure     (pressure = "linear" only) the pressure projected
  * Only the active region is touched: the support box of the particles grown by its mirror
  * images. G2P hands each thread's new box to the next P2G, and P2G clears the union of the
  * last region and the new one, so every node outside the region stays zero.
@@ -64,7 +64,7 @@ int mpm_advance(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc, mpm_
         status = mpm_g2p_boxed(g, m, p, g_node, dt, flip, nt, bad, tbox);
         last = region;
         if (status != STATUS_OK) break;
-        if (c_work != NULL) mpm_pressure_average(g, m, p, pressure, c_work, nt, tbox);
+        if (c_work != NULL) mpm_pressure_average(g, m, p, c_work, nt, tbox);
     }
     free(c_work);
     if (sorting) {
