@@ -163,48 +163,70 @@ class Gate:
         _positive("gate.lift_speed", self.lift_speed)
 
 
+#: Default ``solver.pic_viscosity_number`` of the granular models: the numerical viscosity
+#: of the FLIP/PIC relaxation in units of L0 sqrt(g L0). Its viscous length over the
+#: collapse time, sqrt(nu tau_c) ~ sqrt(number) L0 = 0.14 L0, spans 2.3 cells at the 16 cells
+#: across L0 that published studies start from (REFERENCES.md): the smallest regularisation
+#: that is resolved there. Measured (benchmarks/results/convergence_2026-12-14.md): with it
+#: the runout changes < 10 % from 16 to 32 cells at a = 0.55 ... 2.7 (1-2 % from 32 to 64 at
+#: a = 0.7); a 4 x smaller one (0.07 L0, 1.1 cells at 16) is not resolved at 16 cells
+#: (+17 % to 32, then +1 %); pure FLIP never converges (+10 % per halving).
+PIC_VISCOSITY_NUMBER = 0.02
+GRANULAR_MODELS = ("mu_i", "drucker_prager")
+BLEND_KEYS = ("flip", "pic_time", "pic_viscosity", "pic_viscosity_number")
+
+
 @dataclass(frozen=True)
 class Solver:
     """Numerics. ``dt`` None picks ``cfl`` h / c_p; ``t_end`` None runs 10 sqrt(H0 / g).
 
-    ``transfer`` is ``flip`` (the FLIP/PIC blend, pure FLIP by default: the source paper's
-    MPM) or ``apic``. The PIC part of a blend damps every step, so at the elastic time step
-    its dissipation is large and grows as h shrinks: at a = 0.7, 16 cells across L0, the
-    runout is 1.02 with flip = 1, 0.55 with 0.99 and 0.21 with 0.9
-    (benchmarks/results/convergence_2026-12-14.md).
+    ``transfer`` is ``flip`` (the FLIP/PIC blend) or ``apic``. The blend is set by one of
+    four keys; by default (none given) it is the relaxation of ``pic_viscosity_number``
+    for the granular models and pure FLIP for ``elastic``:
 
-    ``pic_time`` [s] makes the blend a relaxation in time instead of a fraction per step:
-    each step takes flip = exp(-dt / pic_time), so the sub-grid velocity noise of FLIP is
-    damped at the rate 1 / pic_time whatever the time step. A per-step fraction is not
-    time-step consistent: at a = 0.7, 16 cells, the runout moves by +12 % (pure FLIP) or
-    -18 % (APIC) when dt is divided by 4, and by < 3 % with pic_time = 0.227 sqrt(H0/g)
-    (benchmarks/results/convergence_2026-12-14.md).
+    - ``flip``: a fixed FLIP fraction every step (1 = pure FLIP, the source paper's MPM).
+      A fraction per step is not time-step consistent: the PIC part damps every step, so
+      at the elastic time step even 1 % of it is a large numerical viscosity
+      (~(1 - flip) h^2 / dt) that grows as h shrinks. At a = 0.7, 16 cells across L0, the
+      runout is 1.02 with flip = 1, 0.55 with 0.99 and 0.21 with 0.9, and dividing dt by 4
+      moves it +12 % (pure FLIP) or -18 % (APIC).
+    - ``pic_time`` [s]: a relaxation in time, flip = exp(-dt / pic_time) each step, so the
+      sub-grid velocity noise of FLIP is damped at the rate 1 / pic_time whatever the time
+      step (dt / 4 moves the runout < 3 %).
+    - ``pic_viscosity`` [m^2/s]: the same relaxation with pic_time = h^2 / pic_viscosity.
+      The PIC part relaxes each particle towards the grid-smoothed velocity, whose
+      difference from the particle field is ~h^2 times its Laplacian, so a relaxation time
+      acts as a numerical viscosity ~h^2 / pic_time; held fixed, it makes the problem
+      mesh-convergent. With a fixed pic_time instead, it falls by 4 per halving of h and
+      the runout grows at each refinement (0.871, 1.158, 1.325 at 16, 32, 64 cells, against
+      0.871, 0.937, 0.951 with the viscosity held).
+    - ``pic_viscosity_number``: pic_viscosity = number L0 sqrt(g L0), the same at every
+      column size (default :data:`PIC_VISCOSITY_NUMBER` for ``mu_i`` and
+      ``drucker_prager``; 0 is pure FLIP).
 
-    ``pic_viscosity`` [m^2/s] sets the same relaxation from the mesh instead:
-    pic_time = h^2 / pic_viscosity. The PIC part of the blend relaxes each particle towards
-    the grid-smoothed velocity, whose difference from the particle field is ~h^2 times its
-    Laplacian, so a relaxation time pic_time acts as a numerical viscosity ~h^2 / pic_time.
-    With a fixed pic_time that viscosity falls by 4 at each halving of h, and most of the
-    runout's mesh dependence under pic_time is that change: at a = 0.7 the runout is 0.871,
-    1.158 at 16, 32 cells with pic_time = 0.0271 s, but 0.871, 0.937 with pic_time scaled as
-    h^2, and 0.951 at 64 cells (benchmarks/results/convergence_2026-12-14.md, session 3).
-    This is a regularisation of fixed size, not physics: the runout converges to that of
-    mu(I) plus this viscosity and depends on its value (0.95 at 5.77e-3 m^2/s, 1.17 at a
-    4 x smaller one, at 64 cells); the nu -> 0 limit is not reached at these resolutions.
-    It is off by default; pure FLIP (no relaxation) is the default and is not
-    mesh-converged (+11 % per halving, two thirds of it from dt shrinking with h).
+    The viscosity is a regularisation of fixed size, not physics: the runout converges to
+    that of the model plus this viscosity and depends on its value (at a = 0.7 and 64
+    cells: 0.95 at number 0.02, 1.17 at 0.005; about -0.2 L0 per factor 4). Pure FLIP
+    does not converge at all (+10 % per halving of h, and at a fixed h it moves with dt).
+    The measurements are in benchmarks/results/convergence_2026-12-14.md.
 
     ``sort_every`` sorts the particles by grid cell every that many steps inside the step
     loop (0: never), for memory locality and compact per-thread grid boxes; the results
     are the same to round-off (the order of the nodal sums changes), and the particle
-    arrays are always handed back in their original order."""
+    arrays are always handed back in their original order.
+
+    ``pressure`` is ``particle`` (each particle's own) or ``linear`` (after each stress
+    update, the mass-weighted linear least-squares fit over its grid cell,
+    mpm/src/pressure.c). The fit removes the particle-scale pressure noise that leaves much
+    of the flowing mass stress-free, but it does not make the runout mesh-converged."""
 
     shape: str = "quadratic"
     step_order: str = "usl"
     transfer: str = "flip"
-    flip: float = 1.0
+    flip: float | None = None
     pic_time: float | None = None
     pic_viscosity: float | None = None
+    pic_viscosity_number: float | None = None
     dt: float | None = None
     cfl: float = 0.4
     t_end: float | None = None
@@ -222,20 +244,18 @@ class Solver:
         _choice("solver.step_order", self.step_order, STEP_ORDERS)
         _choice("solver.transfer", self.transfer, TRANSFERS)
         _choice("solver.pressure", self.pressure, PRESSURES)
-        _in_range("solver.flip", self.flip, 0.0, 1.0)
+        if self.flip is not None:
+            _in_range("solver.flip", self.flip, 0.0, 1.0)
         _positive("solver.pic_time", self.pic_time, allow_none=True)
         _positive("solver.pic_viscosity", self.pic_viscosity, allow_none=True)
-        if self.pic_viscosity is not None and self.pic_time is not None:
-            raise CaseError("solver.pic_viscosity", "sets pic_time from the cell size; "
-                            f"give it or solver.pic_time, not both (pic_time = {self.pic_time!r})")
-        for key, source in (("pic_time", "the time step"), ("pic_viscosity", "the cell size")):
-            if getattr(self, key) is None:
-                continue
-            if self.flip != 1.0:
-                raise CaseError(f"solver.{key}", f"sets the FLIP/PIC blend from {source}; "
-                                f"give it or solver.flip, not both (flip = {self.flip!r})")
-            if self.transfer != "flip":
-                raise CaseError(f"solver.{key}", f"applies to transfer = \"flip\" only (got {self.transfer!r})")
+        if self.pic_viscosity_number is not None:
+            _in_range("solver.pic_viscosity_number", self.pic_viscosity_number, 0.0, 10.0)
+        given = [k for k in BLEND_KEYS if getattr(self, k) is not None]
+        if len(given) > 1:
+            raise CaseError(f"solver.{given[1]}", "each of solver." + ", solver.".join(BLEND_KEYS)
+                            + f" sets the FLIP/PIC blend: give one (got {' and '.join(given)})")
+        if given and self.transfer != "flip":
+            raise CaseError(f"solver.{given[0]}", f"applies to transfer = \"flip\" only (got {self.transfer!r})")
         _positive("solver.dt", self.dt, allow_none=True)
         _in_range("solver.cfl", self.cfl, 0.0, 1.0, lo_open=True)
         _positive("solver.t_end", self.t_end, allow_none=True)

@@ -18,7 +18,7 @@ from typing import Callable
 import numpy as np
 
 from . import io
-from .config import Case, CaseError
+from .config import GRANULAR_MODELS, PIC_VISCOSITY_NUMBER, Case, CaseError
 from .grid import cell_size, grid_for_case
 from .materials import stable_dt
 from .particles import block, geostatic_stress
@@ -48,10 +48,34 @@ class Prepared:
     t_end: float
     series_dt: float
     pic_time: float | None = None     # the resolved PIC relaxation time [s] (None: none)
+    pic_viscosity: float | None = None  # its numerical viscosity h^2 / pic_time [m^2/s]
 
     @property
     def tau_c(self) -> float:
         return math.sqrt(self.H0 / self.case.solver.gravity) if self.case.solver.gravity > 0 else 1.0
+
+
+def blend(case: Case, h: float, dt: float, L0: float) -> tuple[float, float | None, float | None]:
+    """The FLIP fraction per step, the PIC relaxation time [s] and its numerical viscosity
+    [m^2/s] of ``solver.flip`` / ``pic_time`` / ``pic_viscosity`` / ``pic_viscosity_number``
+    (at most one is given; none: the default of :class:`mpm.config.Solver`)."""
+    sol = case.solver
+    if sol.transfer != "flip":
+        return 1.0, None, None
+    if sol.flip is not None:
+        return sol.flip, None, None
+    if sol.pic_time is not None:
+        return math.exp(-dt / sol.pic_time), sol.pic_time, h * h / sol.pic_time
+    nu = sol.pic_viscosity
+    if nu is None:
+        number = sol.pic_viscosity_number
+        if number is None:
+            number = PIC_VISCOSITY_NUMBER if case.material.model in GRANULAR_MODELS else 0.0
+        nu = number * L0 * math.sqrt(sol.gravity * L0)
+    if nu <= 0.0:
+        return 1.0, None, None
+    pic_time = h * h / nu
+    return math.exp(-dt / pic_time), pic_time, nu
 
 
 def prepare(case: Case) -> Prepared:
@@ -74,8 +98,7 @@ def prepare(case: Case) -> Prepared:
     gate = case.gate
     gate_x = math.inf if gate.mode == "instant" else L0
     gate_speed = gate.lift_speed if gate.mode == "lift" else 0.0
-    pic_time = sol.pic_time if sol.pic_viscosity is None else h * h / sol.pic_viscosity
-    flip = sol.flip if pic_time is None else math.exp(-dt / pic_time)
+    flip, pic_time, nu = blend(case, h, dt, L0)
     sim = Simulation(grid, particles, mat, dt=dt, transfer=sol.transfer, flip=flip, gravity=sol.gravity,
                      base=case.base.condition, base_friction=case.base.friction, gate_x=gate_x,
                      gate_speed=gate_speed, damping=sol.damping, threads=sol.threads,
@@ -83,7 +106,7 @@ def prepare(case: Case) -> Prepared:
     tau_c = math.sqrt(H0 / sol.gravity) if sol.gravity > 0 else 0.1
     t_end = sol.t_end if sol.t_end is not None else 10.0 * tau_c
     series_dt = case.output.series_dt if case.output.series_dt is not None else tau_c / 20.0
-    return Prepared(case, sim, L0, H0, spacing, t_end, min(series_dt, t_end), pic_time)
+    return Prepared(case, sim, L0, H0, spacing, t_end, min(series_dt, t_end), pic_time, nu)
 
 
 def check_out_dir(out: Path, force: bool = False) -> None:
@@ -196,7 +219,7 @@ def run_record(prepared: Prepared, wall: float, at_rest: bool) -> dict:
             "series_dt": prepared.series_dt, "n_particles": sim.particles.n,
             "threads": sim.threads, "step_order": case.solver.step_order,
             "flip_per_step": sim.settings["flip"],
-            "pic_time": prepared.pic_time,
+            "pic_time": prepared.pic_time, "pic_viscosity": prepared.pic_viscosity,
             "extensive_per": EXTENSIVE_PER[case.column.geometry],
         },
         "finished": {"t": sim.t, "steps": sim.steps, "stopped_at_rest": at_rest, "wall_s": wall},

@@ -163,54 +163,78 @@ def test_lifting_gate_lets_material_out_only_below_its_bottom():
     assert out.sum() > 20
 
 
-def test_pic_time_makes_the_blend_time_step_consistent():
-    """A FLIP/PIC blend given as a relaxation time (solver.pic_time) damps the same per unit
-    time whatever dt: the runout at a = 0.7, 16 cells, moves by < 3 % when dt is divided by
-    4 (a per-step fraction moves it by +12 % under pure FLIP and -18 % under APIC,
-    benchmarks/results/convergence_2026-12-14.md)."""
-    from comparisons import engines
-    from comparisons.validation import sweep_case
-    import math
+def _runout(case):
     import tempfile
+    from comparisons import engines
+    with tempfile.TemporaryDirectory() as out:
+        return engines.run_mpm(case, out + "/run", force=True, progress=False)["runout_norm"]
+
+
+@pytest.mark.parametrize("blend", ["pic_time", "default"])
+def test_a_time_based_blend_is_time_step_consistent(blend):
+    """A FLIP/PIC blend given as a relaxation in time (solver.pic_time, or the default
+    viscosity) damps the same per unit time whatever dt: the runout at a = 0.7, 16 cells,
+    moves by < 3 % when dt is divided by 4 (a per-step fraction moves it by +12 % under
+    pure FLIP and -18 % under APIC, benchmarks/results/convergence_2026-12-14.md)."""
+    import math
+    from comparisons.validation import sweep_case
     runouts = []
     for cfl in (0.4, 0.1):
         case = sweep_case(0.7, 16)
         tau = math.sqrt(case.column.aspect * case.column.width / 9.81)
-        case = case.with_values({"solver": {"pic_time": 0.227 * tau, "cfl": cfl}})
-        with tempfile.TemporaryDirectory() as out:
-            runouts.append(engines.run_mpm(case, out + "/run", force=True, progress=False)["runout_norm"])
+        extra = {"pic_time": 0.227 * tau} if blend == "pic_time" else {}
+        runouts.append(_runout(case.with_values({"solver": {**extra, "cfl": cfl},
+                                                 "output": {"snapshots": 0}})))
     assert abs(runouts[1] - runouts[0]) / runouts[0] < 0.03, runouts
 
 
-def test_pic_viscosity_makes_the_runout_mesh_converged():
-    """With the PIC relaxation set as a viscosity (solver.pic_viscosity, pic_time = h^2 / nu)
-    the runout at a = 0.7 moves by < 10 % from 16 to 32 cells across L0 (measured 0.870 ->
-    0.939 here, 0.871 -> 0.937 at 20 MPa); with a fixed pic_time it moves by +33 %
-    (0.871 -> 1.158), and with pure FLIP by +11 % per halving
-    (benchmarks/results/convergence_2026-12-14.md, session 3). E = 5 MPa halves the steps;
-    with a time-based blend the runout is the same as at 20 MPa (0.871 and 1.157 vs 0.871
-    and 1.158 with pic_time)."""
-    from comparisons import engines
+def test_the_default_blend_makes_the_runout_mesh_converged():
+    """The default blend (solver.pic_viscosity_number = 0.02: a numerical viscosity
+    0.02 L0 sqrt(g L0), pic_time = h^2 / nu) moves the runout at a = 0.7 by < 10 % from 16
+    to 32 cells across L0; pure FLIP moves it +11 % per halving and a fixed pic_time +33 %
+    (benchmarks/results/convergence_2026-12-14.md). E = 5 MPa halves the steps; with a
+    time-based blend the runout does not depend on E (session 3)."""
     from comparisons.validation import sweep_case
-    import tempfile
-    runouts = []
-    for cells in (16, 32):
-        case = sweep_case(0.7, cells).with_values({"solver": {"pic_viscosity": 5.77e-3},
-                                                   "material": {"youngs_modulus": 5e6},
-                                                   "output": {"snapshots": 0}})
-        with tempfile.TemporaryDirectory() as out:
-            runouts.append(engines.run_mpm(case, out + "/run", force=True, progress=False)["runout_norm"])
+    runouts = [_runout(sweep_case(0.7, cells).with_values({"material": {"youngs_modulus": 5e6},
+                                                          "output": {"snapshots": 0}}))
+               for cells in (16, 32)]
     assert abs(runouts[1] - runouts[0]) / runouts[1] < 0.10, runouts
 
 
+def test_the_default_blend_is_the_viscosity_number_for_granular_models_only():
+    from mpm.config import PIC_VISCOSITY_NUMBER, seed_preset
+    spec = {"column": {"aspect": 0.7, "width": 0.2}, "domain": {"cells_per_width": 10}}
+    for model in ("mu_i", "drucker_prager"):
+        prepared = prepare(case_from_dict(spec | {"material": {"model": model}}))
+        nu = PIC_VISCOSITY_NUMBER * prepared.L0 * math.sqrt(9.81 * prepared.L0)
+        assert prepared.pic_viscosity == pytest.approx(nu, rel=1e-12)
+        assert prepared.pic_time == pytest.approx(0.02 ** 2 / nu, rel=1e-12)
+        assert prepared.simulation.settings["flip"] == pytest.approx(
+            math.exp(-prepared.simulation.dt / prepared.pic_time), rel=1e-14)
+        same = prepare(case_from_dict(spec | {"material": {"model": model},
+                                              "solver": {"pic_viscosity": nu}}))
+        assert same.simulation.settings["flip"] == prepared.simulation.settings["flip"]
+    elastic = prepare(case_from_dict(spec | {"material": {"model": "elastic"}}))
+    assert elastic.pic_time is None and elastic.simulation.settings["flip"] == 1.0
+    flip = prepare(case_from_dict(spec | {"solver": {"pic_viscosity_number": 0.0}}))
+    assert flip.pic_time is None and flip.simulation.settings["flip"] == 1.0
+    seed = prepare(seed_preset(0.7))
+    assert seed.pic_time is None and seed.simulation.settings["flip"] == 1.0   # the paper's FLIP
+
+
 @pytest.mark.parametrize("values, match", [
-    ({"pic_viscosity": 1e-3, "pic_time": 0.1}, "give it or solver.pic_time"),
-    ({"pic_viscosity": 1e-3, "flip": 0.99}, "give it or solver.flip"),
+    ({"pic_viscosity": 1e-3, "pic_time": 0.1}, "give one"),
+    ({"pic_viscosity": 1e-3, "flip": 0.99}, "give one"),
+    ({"pic_viscosity_number": 0.02, "flip": 1.0}, "give one"),
+    ({"pic_viscosity_number": 0.02, "pic_viscosity": 1e-3}, "give one"),
     ({"pic_viscosity": 1e-3, "transfer": "apic"}, "transfer"),
+    ({"flip": 0.99, "transfer": "apic"}, "transfer"),
     ({"pic_viscosity": 0.0}, "solver.pic_viscosity"),
-    ({"pic_time": 0.1, "flip": 0.99}, "give it or solver.flip"),
+    ({"pic_viscosity_number": -0.1}, "solver.pic_viscosity_number"),
+    ({"pic_time": 0.1, "flip": 0.99}, "give one"),
     ({"pic_time": 0.1, "transfer": "apic"}, "transfer"),
     ({"pic_time": -1.0}, "solver.pic_time"),
+    ({"flip": 1.5}, "solver.flip"),
 ])
 def test_pic_time_is_validated(values, match):
     from mpm.config import CaseError, case_from_dict
