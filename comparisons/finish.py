@@ -24,8 +24,8 @@ FRONT = "connected"     # the front reported as L_inf: farthest particle linked 
 
 def cloud_measures(p_x, spacing, mass=None) -> dict:
     """Front and height at the wall of one (N,2) cloud, for a series row."""
-    return {"front": profiles.connected_front(p_x, spacing, mass=mass),
-            "height_at_wall": profiles.height_at_wall(p_x, spacing, mass=mass)}
+    front, height = profiles.front_and_wall_height(p_x, spacing, mass=mass)
+    return {"front": front, "height_at_wall": height}
 
 
 def final_metrics(out: Path, p_x, spacing, series: dict, L0: float, H0: float, *,

@@ -44,6 +44,7 @@ __all__ = [
     "percentile_front",
     "surface_profile",
     "height_at_wall",
+    "front_and_wall_height",
     "StopTime",
     "front_stop",
     "stop_time",
@@ -361,6 +362,18 @@ def height_at_wall(p_x, spacing, *, mass=None, link=DEFAULT_LINK, bins=WALL_BINS
     x_grid = (np.arange(bins) + 0.5) * spacing
     _, h = surface_profile(p_x, spacing, x_grid=x_grid, mass=mass, link=link)
     return float(np.median(h))
+
+
+def front_and_wall_height(p_x, spacing, *, mass=None, link=DEFAULT_LINK, bins=WALL_BINS):
+    """``(connected_front(...), height_at_wall(...))`` of one cloud with the main mass found
+    once (the two together are a series row; the connectivity search is most of their cost).
+    """
+    p_x = _as_cloud(p_x)
+    spacing = _as_positive(spacing, "spacing")
+    main = p_x[main_mass(p_x, spacing, link=link, mass=mass)]
+    x_grid = (np.arange(bins) + 0.5) * spacing
+    return (float(main[:, 0].max() + 0.5 * spacing),
+            float(np.median(_surface(main, spacing, x_grid))))
 
 
 # ---------------------------------------------------------------------------------------

@@ -44,12 +44,12 @@ def sweep_case(aspect: float, cells: int, threads: int = 1, geometry: str = "pla
 
 
 def _sweep_rows(out: Path, geometry: str, cells, threads: int, law_names,
-                solver: dict | None = None) -> list[dict]:
+                solver: dict | None = None, aspects=ASPECTS) -> list[dict]:
     """One row per (a, cells): the run's metrics and each law at the seeded aspect ratio
     (``law_runout`` / ``law_height`` for the first law, ``<name>_runout`` for every law)."""
     rows = []
     named = [laws.get_law(name, geometry) for name in law_names]
-    for a in ASPECTS:
+    for a in aspects:
         for n in cells:
             extra = "".join(f"-{k}{v}" for k, v in sorted((solver or {}).items()))
             target = Path(out) / "runs" / f"mpm-{geometry}-a{a:g}-n{n}{extra}"
@@ -72,9 +72,10 @@ def _sweep_rows(out: Path, geometry: str, cells, threads: int, law_names,
     return rows
 
 
-def run_sweep(out: Path, cells=(16, 32), threads: int = 1, solver: dict | None = None) -> list[dict]:
+def run_sweep(out: Path, cells=(16, 32), threads: int = 1, solver: dict | None = None,
+              aspects=ASPECTS) -> list[dict]:
     """The plane-strain sweep against Lube et al. (2005); ``solver`` adds solver keys."""
-    return _sweep_rows(out, "plane", cells, threads, ("lube2005",), solver)
+    return _sweep_rows(out, "plane", cells, threads, ("lube2005",), solver, aspects)
 
 
 def run_axisym_sweep(out: Path, cells=(16, 32), threads: int = 1) -> list[dict]:

@@ -46,6 +46,20 @@ def test_height_at_wall_ignores_one_column_out_of_line():
     assert_allclose(P.height_at_wall(tall, D), H, rtol=0, atol=EPS)
 
 
+def test_front_and_wall_height_together_equal_each_alone():
+    """The series row's one-pass pair equals the two functions, detached pieces and an
+    out-of-line wall column included."""
+    rng = np.random.default_rng(3)
+    p_x = keep_below(lattice(80, 20) + rng.uniform(-0.1 * D, 0.1 * D, size=(1600, 2)),
+                     lambda x: 0.2 - 0.2 * x)
+    p_x = np.vstack([p_x, [[1.2, 0.005], [1.3, 0.005]], [[0.5 * D, 0.3]]])
+    mass = rng.uniform(1.0, 2.0, len(p_x))
+    for m in (None, mass):
+        front, height = P.front_and_wall_height(p_x, D, mass=m)
+        assert front == P.connected_front(p_x, D, mass=m)
+        assert height == P.height_at_wall(p_x, D, mass=m)
+
+
 def test_jittered_rectangle_reads_within_the_jitter():
     rng = np.random.default_rng(7)
     p_x = lattice(60, 10) + rng.uniform(-0.1 * D, 0.1 * D, size=(600, 2))
