@@ -116,17 +116,14 @@ void mpm_p2g_boxed(const mpm_grid *g, const mpm_particles *p, double gravity, do
     /* tile t = the particles n t / T .. n (t + 1) / T and grid t (0: g_node itself); one
      * tile per thread when OpenMP grants them all, still correct when it grants fewer */
     const int nt = threads;
+    /* thread 0 clears g_node itself before it scatters into it: no barrier between the
+     * clear and the scatter (a clear shared out by rows needed one) */
     #pragma omp parallel num_threads(threads)
     {
         #pragma omp for schedule(static)
-        for (int j = clear.j0; j < clear.j1; j++) {
-            mpm_box one_row = {clear.i0, clear.i1, j, j + 1};
-            clear_box(g, g_node, one_row);
-        }
-        #pragma omp for schedule(static)
         for (int t = 0; t < nt; t++) {
             double *gn = t == 0 ? g_node : g_work + (t - 1) * len;
-            if (t > 0) clear_box(g, gn, tbox[t]);
+            clear_box(g, gn, t == 0 ? clear : tbox[t]);
             scatter_range(g, p, gravity, gn, p->n * t / nt, p->n * (t + 1) / nt);
         }
         /* each row of the region: add the private grids where their boxes cover it */
