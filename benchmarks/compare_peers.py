@@ -452,16 +452,20 @@ def markdown(records, meta: dict) -> str:
 
 
 # ---- main ------------------------------------------------------------------------------
-def default_out(date: str, sizes, threads, quick: bool) -> str:
+def default_out(date: str, sizes, threads, quick: bool, clock: str | None = None) -> str:
     """benchmarks/results/peers_<date>.md for the full table; a smoke test or a partial
-    table gets a suffix, so that it does not overwrite the full table of the same day."""
+    table gets a suffix, so that it does not overwrite the full table of the same day, and
+    so does a second table of a day (``_<HHMM>``, the start time ``clock``)."""
     if quick:
         suffix = "_quick"
     elif sizes == DEFAULT_SIZES.split(",") and threads == [int(t) for t in DEFAULT_THREADS.split(",")]:
         suffix = ""
     else:
         suffix = f"_{'-'.join(sizes)}_{'-'.join(map(str, threads))}t"
-    return os.path.join(REPO, "benchmarks", "results", f"peers_{date}{suffix}.md")
+    path = os.path.join(REPO, "benchmarks", "results", f"peers_{date}{suffix}.md")
+    if clock is not None and os.path.exists(path):
+        path = os.path.join(REPO, "benchmarks", "results", f"peers_{date}{suffix}_{clock}.md")
+    return path
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -528,7 +532,8 @@ def main(argv=None) -> int:
         return 0
 
     date = datetime.date.today().isoformat()
-    out_md = args.out or default_out(date, sizes, threads, args.quick)
+    out_md = args.out or default_out(date, sizes, threads, args.quick,
+                                     clock=datetime.datetime.now().strftime("%H%M"))
     out_jsonl = os.path.splitext(out_md)[0] + ".jsonl"
     os.makedirs(os.path.dirname(os.path.abspath(out_md)), exist_ok=True)
 

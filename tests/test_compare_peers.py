@@ -116,3 +116,6 @@ def test_default_output_names():
     assert full.endswith(os.path.join("benchmarks", "results", "peers_2026-12-14.md"))
     assert cp.default_out("d", ["1e4"], [1, 2], True).endswith("peers_d_quick.md")
     assert cp.default_out("d", ["1e5"], [1], False).endswith("peers_d_1e5_1t.md")
+    # a second full table of a day that already has one keeps the first
+    assert cp.default_out("2026-12-14", ["1e4", "1e5", "4e5"], [1, 2], False, clock="0755") \
+        == (full if not os.path.exists(full) else full[:-3] + "_0755.md")
