@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
@@ -157,7 +157,14 @@ def _main_mask(p_x, spacing, link, weights):
     if n == 1:
         return np.ones(1, dtype=bool)
     pairs = cKDTree(p_x).query_pairs(link * spacing, output_type="ndarray")
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    # the graph in CSR directly (rows sorted by a counting pass): building it through a COO
+    # matrix was half the cost of a front at each series output
+    # (float64 data and int32 indices are what connected_components works in: no copy)
+    rows, cols = pairs[:, 0], pairs[:, 1]
+    order = np.argsort(rows, kind="stable")
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    graph = csr_matrix((np.ones(len(pairs)), cols[order].astype(np.int32), indptr), shape=(n, n))
     n_comp, labels = connected_components(graph, directed=False)
     size = np.bincount(labels, weights=weights, minlength=n_comp)
     return labels == np.argmax(size)

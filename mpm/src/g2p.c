@@ -120,7 +120,26 @@ MPM_HOT int g2p_range(const mpm_grid *g, const mpm_material *mat, mpm_particles 
 {
     int status = STATUS_OK;
     double gx_min = 1e300, gx_max = -1e300, gy_min = 1e300, gy_max = -1e300;
-    for (ptrdiff_t i = lo_i; i < hi_i; i++) {
+    /* two particles per iteration: their gathers are independent, and side by side they
+     * give the out-of-order core work to overlap with each other's dependent chains */
+    ptrdiff_t i = lo_i;
+    for (; i + 1 < hi_i; i += 2) {
+        gathered o0, o1;
+        gather_separable(g, g_node, p->x + 2 * i, &o0, shape, affine);
+        gather_separable(g, g_node, p->x + 2 * i + 2, &o1, shape, affine);
+        const int st0 = particle_update(g, mat, p, i, &o0, dt, flip, axisym, affine);
+        const int st1 = particle_update(g, mat, p, i + 1, &o1, dt, flip, axisym, affine);
+        if ((st0 != STATUS_OK || st1 != STATUS_OK) && status == STATUS_OK) {
+            status = st0 != STATUS_OK ? st0 : st1;
+            *bad = st0 != STATUS_OK ? i : i + 1;
+        }
+        for (int k = 0; k < 2; k++) {
+            const double gx = p->x[2 * (i + k)], gy = p->x[2 * (i + k) + 1];
+            gx_min = gx < gx_min ? gx : gx_min; gx_max = gx > gx_max ? gx : gx_max;
+            gy_min = gy < gy_min ? gy : gy_min; gy_max = gy > gy_max ? gy : gy_max;
+        }
+    }
+    for (; i < hi_i; i++) {
         gathered o;
         gather_separable(g, g_node, p->x + 2 * i, &o, shape, affine);
         const int st = particle_update(g, mat, p, i, &o, dt, flip, axisym, affine);
