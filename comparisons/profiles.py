@@ -377,6 +377,8 @@ def front_and_wall_height(p_x, spacing, *, mass=None, link=DEFAULT_LINK, bins=WA
     """
     p_x = _as_cloud(p_x)
     spacing = _as_positive(spacing, "spacing")
+    if not isinstance(bins, (int, np.integer)) or bins < 1:
+        raise ValueError(f"bins must be a positive integer, got {bins!r}")
     main = p_x[main_mass(p_x, spacing, link=link, mass=mass)]
     x_grid = (np.arange(bins) + 0.5) * spacing
     return (float(main[:, 0].max() + 0.5 * spacing),

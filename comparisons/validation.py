@@ -12,6 +12,7 @@ DIR/runs and are reused when finished. ``tests/test_validation_slow.py`` and
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 from pathlib import Path
@@ -43,6 +44,18 @@ def sweep_case(aspect: float, cells: int, threads: int = 1, geometry: str = "pla
     })
 
 
+def _finished_same(target: Path, case: mpm.Case) -> bool:
+    """A finished run of this very case (its ``run.json`` holds the same resolved case; the
+    thread count aside): an earlier run under other defaults is run again, not reused."""
+    if not ((target / "metrics.json").exists() and (target / "run.json").exists()):
+        return False
+    want = json.loads(json.dumps(case.to_dict()))
+    have = io.read_json(target / "run.json").get("case", {})
+    for d in (want, have):
+        d.get("solver", {}).pop("threads", None)
+    return want == have
+
+
 def _sweep_rows(out: Path, geometry: str, cells, threads: int, law_names,
                 solver: dict | None = None, aspects=ASPECTS) -> list[dict]:
     """One row per (a, cells): the run's metrics and each law at the seeded aspect ratio
@@ -53,11 +66,11 @@ def _sweep_rows(out: Path, geometry: str, cells, threads: int, law_names,
         for n in cells:
             extra = "".join(f"-{k}{v}" for k, v in sorted((solver or {}).items()))
             target = Path(out) / "runs" / f"mpm-{geometry}-a{a:g}-n{n}{extra}"
-            if (target / "metrics.json").exists():
+            case = sweep_case(a, n, threads, geometry, solver)
+            if _finished_same(target, case):
                 m = io.read_json(target / "metrics.json")
             else:
-                m = engines.run_mpm(sweep_case(a, n, threads, geometry, solver), target,
-                                    force=True, progress=False)
+                m = engines.run_mpm(case, target, force=True, progress=False)
             seeded = m["aspect_ratio"]      # the seeded column's H0 / L0 (whole particle rows)
             row = {"a": a, "a_seeded": seeded, "cells": n, "particles": m["n_particles"],
                    "steps": m["n_steps"], "wall_s": m["wall_s"], "runout": m["runout_norm"],

@@ -210,30 +210,47 @@ def g2p(particles, g_node, s):
 def pressure_average(particles, s):
     """Twin of ``_core.pressure_average``: the stress with each particle's pressure replaced
     by the mass-weighted linear least-squares fit (its slope over the directions of spread
-    > 1e-2 cell^2) over the particles of its cell that carry stress, given to them."""
+    > 1e-2 cell^2) over the particles of its cell that carry stress, given to them; for the
+    frictional models a fitted p at or below the apex gives s = 0 and the deviator is capped
+    at mu_2 p (mu(I)) or mu p + c (Drucker-Prager)."""
     x, v, st, mass, vol0, J, C = particles
-    nx, ny = s["nx"], s["ny"]
-    gx, gy = (x[:, 0] - s["ox"]) / s["h"], (x[:, 1] - s["oy"]) / s["h"]
+    nx, ny, inv_h = s["nx"], s["ny"], 1.0 / s["h"]
+    gx, gy = (x[:, 0] - s["ox"]) * inv_h, (x[:, 1] - s["oy"]) * inv_h
     i = np.clip(np.floor(gx).astype(np.int64), 0, nx - 2)
     j = np.clip(np.floor(gy).astype(np.int64), 0, ny - 2)
     xi, eta = gx - i - 0.5, gy - j - 0.5
     cell = j * nx + i
     p = -(st[:, 0] + st[:, 1] + st[:, 3]) / 3.0
-    carries = mass >= s["rho_c"] * J * vol0 if s["model"] == MU_I else np.ones(len(x), bool)
+    apex = -s["c_dp"] / s["mu_dp"] if s["model"] == DRUCKER_PRAGER and s["mu_dp"] > 0 else 0.0
+    if s["model"] == MU_I:
+        carries = mass >= s["rho_c"] * J * vol0
+    elif s["model"] == DRUCKER_PRAGER:
+        carries = p > apex
+    else:
+        carries = np.ones(len(x), bool)
     total = lambda w: np.bincount(cell, np.where(carries, w, 0.0), nx * ny)[cell]
     m = np.where(carries, total(mass), 1.0)
     pc = total(mass * p) / m
     xc, yc = total(mass * xi) / m, total(mass * eta) / m
-    C = np.empty((len(x), 2, 2))
-    C[:, 0, 0] = total(mass * xi * xi) / m - xc * xc
-    C[:, 0, 1] = C[:, 1, 0] = total(mass * xi * eta) / m - xc * yc
-    C[:, 1, 1] = total(mass * eta * eta) / m - yc * yc
+    Cm = np.empty((len(x), 2, 2))
+    Cm[:, 0, 0] = total(mass * xi * xi) / m - xc * xc
+    Cm[:, 0, 1] = Cm[:, 1, 0] = total(mass * xi * eta) / m - xc * yc
+    Cm[:, 1, 1] = total(mass * eta * eta) / m - yc * yc
     r = np.stack([total(mass * p * xi) / m - pc * xc, total(mass * p * eta) / m - pc * yc], 1)
-    lam, vec = np.linalg.eigh(C)                       # the pseudo-inverse over spreads > 1e-2
+    lam, vec = np.linalg.eigh(Cm)                      # the pseudo-inverse over spreads > 1e-2
     inv = np.where(lam > 1e-2, 1.0 / np.where(lam > 1e-2, lam, 1.0), 0.0)
     b = np.einsum("pij,pj,pkj,pk->pi", vec, inv, vec, r)
     fit = pc + b[:, 0] * (xi - xc) + b[:, 1] * (eta - yc)
     out = st.copy()
     shift = np.where(carries, p - fit, 0.0)
     out[:, [0, 1, 3]] += shift[:, None]
+    if s["model"] == ELASTIC:
+        return out
+    dev = out + fit[:, None] * np.array([1.0, 1.0, 0.0, 1.0])
+    tau = np.sqrt(0.5 * (dev[:, 0] ** 2 + dev[:, 1] ** 2 + dev[:, 3] ** 2) + dev[:, 2] ** 2)
+    cap = s["mu_2"] * fit if s["model"] == MU_I else s["mu_dp"] * fit + s["c_dp"]
+    k = np.where(tau > cap, cap / np.where(tau > 0, tau, 1.0), 1.0)
+    capped = k[:, None] * dev - fit[:, None] * np.array([1.0, 1.0, 0.0, 1.0])
+    out = np.where((carries & (tau > cap))[:, None], capped, out)
+    out[carries & (fit <= apex)] = 0.0
     return out

@@ -164,10 +164,10 @@ class Gate:
 
 
 #: Default ``solver.pic_viscosity_number`` of the granular models: the numerical viscosity
-#: of the FLIP/PIC relaxation in units of L0 sqrt(g L0). Its viscous length over the
-#: collapse time, sqrt(nu tau_c) ~ sqrt(number) L0 = 0.14 L0, spans 2.3 cells at the 16 cells
-#: across L0 that published studies start from (REFERENCES.md): the smallest regularisation
-#: that is resolved there. Measured (benchmarks/results/convergence_2026-12-14.md): with it
+#: of the FLIP/PIC relaxation in units of L0 sqrt(g L0). Its viscous length over the time
+#: scale sqrt(L0 / g), sqrt(nu sqrt(L0 / g)) = sqrt(number) L0 = 0.14 L0, spans 2.3 cells at
+#: the 16 cells across L0 that published studies start from (REFERENCES.md): the smallest
+#: regularisation that is resolved there. Measured (benchmarks/results/convergence_2026-12-14.md): with it
 #: the runout changes < 10 % from 16 to 32 cells at a = 0.55 ... 2.7 (1-2 % from 32 to 64 at
 #: a = 0.7); a 4 x smaller one (0.07 L0, 1.1 cells at 16) is not resolved at 16 cells
 #: (+17 % to 32, then +1 %); pure FLIP never converges (+10 % per halving).
@@ -338,8 +338,20 @@ def case_from_dict(data: dict[str, Any], base: Case | None = None) -> Case:
                 raise CaseError(f"{section}.{key}", f"unknown key (allowed: {', '.join(known)})")
         current = changes.get(section, getattr(case, section))
         coerced = {k: _coerce(f"{section}.{k}", known[k], v) for k, v in values.items()}
+        if section == "solver":
+            coerced = _blend_overrides(current, coerced)
         changes[section] = replace(current, **coerced)
     return replace(case, **changes).validate()
+
+
+def _blend_overrides(current: "Solver", coerced: dict[str, Any]) -> dict[str, Any]:
+    """An overlay that sets one blend key, or an APIC transfer, replaces the base's blend:
+    TOML cannot unset a key, so a base that sets ``flip`` (the seed preset) could otherwise
+    never be given ``pic_time`` or ``transfer = "apic"``. Two blend keys in one overlay
+    are still an error (validate)."""
+    if any(k in coerced for k in BLEND_KEYS) or coerced.get("transfer") == "apic":
+        return {**{k: None for k in BLEND_KEYS if getattr(current, k) is not None}, **coerced}
+    return coerced
 
 
 def _coerce(key, fld, value):

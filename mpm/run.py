@@ -69,9 +69,12 @@ def blend(case: Case, h: float, dt: float, L0: float) -> tuple[float, float | No
     nu = sol.pic_viscosity
     if nu is None:
         number = sol.pic_viscosity_number
-        if number is None:
+        if number is not None and number > 0 and sol.gravity <= 0:
+            raise CaseError("solver.pic_viscosity_number", "scales nu with sqrt(g L0) and needs "
+                            "solver.gravity > 0; give solver.pic_viscosity [m^2/s] instead")
+        if number is None:      # the default; without gravity (no collapse) pure FLIP
             number = PIC_VISCOSITY_NUMBER if case.material.model in GRANULAR_MODELS else 0.0
-        nu = number * L0 * math.sqrt(sol.gravity * L0)
+        nu = number * L0 * math.sqrt(max(sol.gravity, 0.0) * L0)
     if nu <= 0.0:
         return 1.0, None, None
     pic_time = h * h / nu

@@ -222,6 +222,27 @@ def test_the_default_blend_is_the_viscosity_number_for_granular_models_only():
     assert seed.pic_time is None and seed.simulation.settings["flip"] == 1.0   # the paper's FLIP
 
 
+@pytest.mark.parametrize("overlay", [{"transfer": "apic"}, {"pic_time": 0.03}, {"flip": 0.99},
+                                     {"pic_viscosity_number": 0.02}])
+def test_an_overlay_replaces_the_base_blend(overlay):
+    """The seed preset sets flip = 1; TOML cannot unset it, so one blend key (or APIC) given
+    over it replaces the preset's blend instead of clashing with it."""
+    from mpm.config import BLEND_KEYS, seed_preset
+    case = case_from_dict({"solver": overlay}, base=seed_preset(0.7))
+    given = {k: getattr(case.solver, k) for k in BLEND_KEYS if getattr(case.solver, k) is not None}
+    assert given == {k: v for k, v in overlay.items() if k in BLEND_KEYS}
+    assert case.solver.transfer == overlay.get("transfer", "flip")
+
+
+def test_the_viscosity_number_needs_gravity():
+    from mpm.config import CaseError
+    spec = {"column": {"aspect": 0.7, "width": 0.2}, "domain": {"cells_per_width": 10}}
+    with pytest.raises(CaseError, match="solver.pic_viscosity_number"):
+        prepare(case_from_dict(spec | {"solver": {"gravity": 0.0, "pic_viscosity_number": 0.02}}))
+    still = prepare(case_from_dict(spec | {"solver": {"gravity": 0.0}}))     # default: pure FLIP
+    assert still.pic_time is None and still.simulation.settings["flip"] == 1.0
+
+
 @pytest.mark.parametrize("values, match", [
     ({"pic_viscosity": 1e-3, "pic_time": 0.1}, "give one"),
     ({"pic_viscosity": 1e-3, "flip": 0.99}, "give one"),

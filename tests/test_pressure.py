@@ -58,6 +58,9 @@ def test_projected_pressure_matches_twin(mode, model, threads):
 def test_projection_keeps_deviator_and_cell_mean_and_spares_the_disconnected(mode):
     sim = _cloud(1, mode)
     p = sim.particles
+    rng = np.random.default_rng(4)      # admissible stresses: p 1-1.5 kPa, tau < 0.2 p
+    p.stress[:] = rng.normal(scale=60.0, size=p.stress.shape)
+    p.stress[:, [0, 1, 3]] -= (1000.0 + 500.0 * rng.random(p.n))[:, None]
     s0, p0 = p.stress.copy(), _pressure(p.stress)
     carries = p.mass >= sim.material.critical_density * p.J * p.vol0
     assert 0.05 < carries.mean() < 0.95        # both kinds are present
@@ -124,14 +127,44 @@ def test_a_single_row_in_a_cell_gets_no_slope_across_it():
 
 @pytest.mark.parametrize("mode", MODES)
 def test_the_fit_is_a_projection(mode):
-    """Applied twice, the second application changes nothing, disconnected particles in the
-    cells or not (a fit that shrank the slope, like a ridge, would drift the pressure to the
-    cell mean over the steps; one that counted the disconnected ones would drain it)."""
-    sim = _cloud(1, mode)
+    """Applied twice, the second application changes nothing (a fit that shrank the slope,
+    like a ridge, would drift the pressure to the cell mean over the steps). Elastic: the
+    frictional models' admissibility cap (next test) is not a projection."""
+    sim = _cloud(0, mode)
     _core.pressure_average(sim.particles.as_tuple(), sim.settings)
     once = sim.particles.stress.copy()
     _core.pressure_average(sim.particles.as_tuple(), sim.settings)
     assert_allclose(sim.particles.stress, once, rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("model", [1, 2])
+def test_the_fitted_stress_is_admissible(model):
+    """A fit can give a frictional particle tension or a deviator above its strength: such a
+    particle becomes stress-free (p at or below the apex) or has its deviator capped at
+    mu_2 p (mu(I)) / mu p + c (Drucker-Prager); nothing is left outside."""
+    sim = _cloud(model, "linear")
+    sim.settings["c_dp"] = 20.0
+    p = sim.particles
+    p.stress[:] = np.random.default_rng(2).normal(scale=2e3, size=p.stress.shape) \
+        - 1.5e3 * np.array([1, 1, 0, 1])
+    st = sim.settings
+    if model == 1:
+        carries = p.mass >= st["rho_c"] * p.J * p.vol0
+    else:
+        carries = _pressure(p.stress) > -st["c_dp"] / st["mu_dp"]
+    _core.pressure_average(p.as_tuple(), sim.settings)
+    s = p.stress[carries]             # the others are left as they are
+    q = _pressure(s)
+    dev = s + q[:, None] * np.array([1, 1, 0, 1])
+    tau = np.sqrt(0.5 * (dev[:, 0] ** 2 + dev[:, 1] ** 2 + dev[:, 3] ** 2) + dev[:, 2] ** 2)
+    free = np.all(s == 0.0, axis=1)
+    if model == 1:
+        assert np.all(free | (q > 0)) and np.all(tau <= st["mu_2"] * q * (1 + 1e-12) + 1e-9)
+    else:
+        apex = -st["c_dp"] / st["mu_dp"]
+        assert np.all(free | (q > apex))
+        assert np.all(tau <= (st["mu_dp"] * q + st["c_dp"]) * (1 + 1e-12) + 1e-9)
+    assert 0 < free.mean() < 0.9
 
 
 def test_pressure_key_is_validated():

@@ -21,14 +21,21 @@
  *            one line gets no slope across it, and one particle keeps its own pressure
  *   s_p <- s_p + (p_p - p_fit) I
  *
- * The sums run over the particles of the cell that carry stress (every particle, or for
- * mu(I) those with rho >= rho_c), and only they are changed: the disconnected ones stay
- * stress-free and take no part (counted with p = 0 they would drain the pressure of every
- * cell they share, step after step). The deviator is kept, and so is each cell's
- * mass-weighted pressure. Both fits are projections (a second application changes nothing); the linear fit keeps a linear
- * pressure field (a hydrostatic column) exactly, the constant fit
- * does not, and at a free surface its error drives the top cell's rows apart (see the
- * tests). The cell of a particle is the one holding its position (lower-left node
+ * The sums run over the particles of the cell that carry stress (every particle for the
+ * elastic model; for mu(I) those with rho >= rho_c; for Drucker-Prager those off the cone's
+ * apex), and only they are changed: the stress-free ones stay stress-free and take no part
+ * (counted with p = 0 they would drain the pressure of every cell they share, step after
+ * step). The fit is a projection (a second application changes nothing) and keeps each
+ * cell's mass-weighted pressure and a linear pressure field (a hydrostatic column) exactly.
+ * A constant per cell does not: at a resting free surface it puts one pressure on both
+ * particle rows of the top cell, the deviator must then carry the gradient above mu_s p,
+ * and the rows drift apart (measured, session 4; it was dropped).
+ *
+ * A fit can leave a frictional particle with a stress it cannot carry: a fitted p at or
+ * below the apex (0 for mu(I), -c / mu for Drucker-Prager) makes it stress-free, as the
+ * return map would, and a deviator above the largest shear stress at the fitted p
+ * (mu_2 p for mu(I), mu p + c for Drucker-Prager) is scaled back onto it. The deviator is
+ * otherwise kept. The cell of a particle is the one holding its position (lower-left node
  * k = j nx + i), coordinates in cell units from its centre.
  *
  * Race-free: thread t sums its particles (the tile n t / T .. n (t + 1) / T) into its own
@@ -43,9 +50,46 @@
 /* per cell: m, m xi, m eta, m xi^2, m xi eta, m eta^2, m p, m p xi, m p eta */
 #define P_NS P_WORK
 
+static inline double particle_pressure(const double *s)
+{
+    return -(s[0] + s[1] + s[3]) * (1.0 / 3.0);
+}
+
+/* the pressure at the apex of the frictional models' yield surface (stress-free at or below) */
+static inline double apex_pressure(const mpm_material *m)
+{
+    return m->model == MODEL_DRUCKER_PRAGER && m->mu_dp > 0.0 ? -m->c_dp / m->mu_dp : 0.0;
+}
+
 static inline int carries_stress(const mpm_material *m, const mpm_particles *p, ptrdiff_t k)
 {
-    return m->model != MODEL_MU_I || p->mass[k] >= m->rho_c * p->J[k] * p->vol0[k];
+    if (m->model == MODEL_MU_I) return p->mass[k] >= m->rho_c * p->J[k] * p->vol0[k];
+    if (m->model == MODEL_DRUCKER_PRAGER) return particle_pressure(p->stress + 4 * k) > apex_pressure(m);
+    return 1;
+}
+
+/* s with its pressure set to fit, made admissible for the frictional models */
+static inline void set_pressure(const mpm_material *m, double *s, double fit)
+{
+    const double shift = particle_pressure(s) - fit;
+    s[0] += shift;
+    s[1] += shift;
+    s[3] += shift;
+    if (m->model == MODEL_ELASTIC) return;
+    if (fit <= apex_pressure(m)) {
+        s[0] = s[1] = s[2] = s[3] = 0.0;
+        return;
+    }
+    const double cap = m->model == MODEL_MU_I ? m->mu_2 * fit : m->mu_dp * fit + m->c_dp;
+    const double d0 = s[0] + fit, d1 = s[1] + fit, d3 = s[3] + fit;
+    const double tau2 = 0.5 * (d0 * d0 + d1 * d1 + d3 * d3) + s[2] * s[2];
+    if (tau2 > cap * cap) {
+        const double k = cap / sqrt(tau2);
+        s[0] = k * d0 - fit;
+        s[1] = k * d1 - fit;
+        s[2] = k * s[2];
+        s[3] = k * d3 - fit;
+    }
 }
 
 static inline int box_holds(mpm_box b, int i, int j)
@@ -63,11 +107,6 @@ static inline void cell_of(const mpm_grid *g, const double *x, int *i, int *j, d
     *j = cj < 0 ? 0 : cj > g->ny - 2 ? g->ny - 2 : cj;
     *xi = gx - *i - 0.5;
     *eta = gy - *j - 0.5;
-}
-
-static inline double particle_pressure(const double *s)
-{
-    return -(s[0] + s[1] + s[3]) * (1.0 / 3.0);
 }
 
 /* The slope b of the weighted least-squares fit from the particles' spread C = (cxx, cxy;
@@ -145,11 +184,7 @@ void mpm_pressure_average(const mpm_grid *g, const mpm_material *m, mpm_particle
             double b[2];
             linear_slope(c[3] * inv - xc * xc, c[4] * inv - xc * yc, c[5] * inv - yc * yc,
                          c[7] * inv - pc * xc, c[8] * inv - pc * yc, b);
-            const double fit = pc + b[0] * (xi - xc) + b[1] * (eta - yc);
-            const double shift = particle_pressure(s) - fit;
-            s[0] += shift;
-            s[1] += shift;
-            s[3] += shift;
+            set_pressure(m, s, pc + b[0] * (xi - xc) + b[1] * (eta - yc));
         }
     }
 }
