@@ -274,15 +274,28 @@ def resolved_case(point: Point) -> dict:
     return json.loads(json.dumps(mpm_io._jsonable(record)))
 
 
-def run_state(run_dir: Path, record: dict) -> str:
-    """``done`` (finished, same case), ``changed`` (finished, other case) or ``todo``."""
+def run_state(run_dir: Path, record: dict, *, ignore: tuple[str, ...] = ()) -> str:
+    """``done`` (finished, same case), ``changed`` (finished, other case) or ``todo``;
+    ``ignore`` names ``section.key`` entries left out of the comparison."""
     if not (run_dir / "metrics.json").is_file():
         return "todo"
     try:
         stored = json.loads((run_dir / "run.json").read_text()).get("case")
     except (OSError, ValueError):
         return "changed"
+    if ignore and isinstance(stored, dict):
+        stored, record = (_without(c, ignore) for c in (stored, record))
     return "done" if stored == record else "changed"
+
+
+def _without(record: dict, keys: tuple[str, ...]) -> dict:
+    out = {section: dict(values) if isinstance(values, dict) else values
+           for section, values in record.items()}
+    for dotted in keys:
+        section, key = dotted.split(".", 1)
+        if isinstance(out.get(section), dict):
+            out[section].pop(key, None)
+    return out
 
 
 def _write_failed(run_dir: Path, point_name: str, message: str, wall: float) -> None:

@@ -21,6 +21,7 @@ import mpm
 from mpm import io
 
 from . import engines, laws
+from .campaign import run_state
 
 ASPECTS = (0.55, 0.7, 1.4, 2.7)
 WIDTH = 0.2          # L0 [m], the seed column's width
@@ -44,18 +45,6 @@ def sweep_case(aspect: float, cells: int, threads: int = 1, geometry: str = "pla
     })
 
 
-def _finished_same(target: Path, case: mpm.Case) -> bool:
-    """A finished run of this very case (its ``run.json`` holds the same resolved case; the
-    thread count aside): an earlier run under other defaults is run again, not reused."""
-    if not ((target / "metrics.json").exists() and (target / "run.json").exists()):
-        return False
-    want = json.loads(json.dumps(case.to_dict()))
-    have = io.read_json(target / "run.json").get("case", {})
-    for d in (want, have):
-        d.get("solver", {}).pop("threads", None)
-    return want == have
-
-
 def _sweep_rows(out: Path, geometry: str, cells, threads: int, law_names,
                 solver: dict | None = None, aspects=ASPECTS) -> list[dict]:
     """One row per (a, cells): the run's metrics and each law at the seeded aspect ratio
@@ -67,7 +56,10 @@ def _sweep_rows(out: Path, geometry: str, cells, threads: int, law_names,
             extra = "".join(f"-{k}{v}" for k, v in sorted((solver or {}).items()))
             target = Path(out) / "runs" / f"mpm-{geometry}-a{a:g}-n{n}{extra}"
             case = sweep_case(a, n, threads, geometry, solver)
-            if _finished_same(target, case):
+            # reuse a finished run only of this very case (an earlier run under other
+            # defaults runs again); the thread count changes nothing but round-off
+            record = json.loads(json.dumps(io._jsonable(case.to_dict())))
+            if run_state(target, record, ignore=("solver.threads",)) == "done":
                 m = io.read_json(target / "metrics.json")
             else:
                 m = engines.run_mpm(case, target, force=True, progress=False)

@@ -25,6 +25,13 @@
 #include <math.h>
 #include "mpm.h"
 
+/* the pressure at the apex of the frictional models' yield surface: stress-free at or below
+ * it (0 for mu(I), -c / mu for Drucker-Prager) */
+static inline double apex_pressure(const mpm_material *m)
+{
+    return m->model == MODEL_DRUCKER_PRAGER && m->mu_dp > 0.0 ? -m->c_dp / m->mu_dp : 0.0;
+}
+
 MPM_HOT void stress_update_inline(const mpm_material *m, double s[4], const double L[4],
                                         double hoop_rate, double rho, double dt)
 {
@@ -43,8 +50,7 @@ MPM_HOT void stress_update_inline(const mpm_material *m, double s[4], const doub
         return;
     }
     const double p = -(t[0] + t[1] + t[3]) * (1.0 / 3.0);
-    const double apex = m->model == MODEL_DRUCKER_PRAGER && m->mu_dp > 0.0
-                        ? -m->c_dp / m->mu_dp : 0.0;
+    const double apex = apex_pressure(m);
     if ((m->model == MODEL_MU_I && rho < m->rho_c) || p <= apex) {
         s[0] = s[1] = s[2] = s[3] = 0.0;
         return;

@@ -112,6 +112,23 @@ MPM_HOT int particle_update(const mpm_grid *g, const mpm_material *mat, mpm_part
     return STATUS_OK;
 }
 
+/* particle i's update from its gathered sums; its failure, if it is the range's first, goes
+ * to *status / *bad, and its new position into the bounds b = (x min, x max, y min, y max) */
+MPM_HOT void finish_particle(const mpm_grid *g, const mpm_material *mat, mpm_particles *p,
+                                   ptrdiff_t i, const gathered *o, double dt, double flip,
+                                   int *status, ptrdiff_t *bad, double b[4], const int axisym,
+                                   const int affine)
+{
+    const int st = particle_update(g, mat, p, i, o, dt, flip, axisym, affine);
+    if (st != STATUS_OK && *status == STATUS_OK) {
+        *status = st;
+        *bad = i;
+    }
+    const double gx = p->x[2 * i], gy = p->x[2 * i + 1];
+    b[0] = gx < b[0] ? gx : b[0]; b[1] = gx > b[1] ? gx : b[1];
+    b[2] = gy < b[2] ? gy : b[2]; b[3] = gy > b[3] ? gy : b[3];
+}
+
 /* the particles lo_i .. hi_i - 1; *box becomes the support box of their new positions */
 MPM_HOT int g2p_range(const mpm_grid *g, const mpm_material *mat, mpm_particles *p,
                             const double *g_node, double dt, double flip, ptrdiff_t lo_i,
@@ -119,7 +136,7 @@ MPM_HOT int g2p_range(const mpm_grid *g, const mpm_material *mat, mpm_particles 
                             const int axisym, const int affine)
 {
     int status = STATUS_OK;
-    double gx_min = 1e300, gx_max = -1e300, gy_min = 1e300, gy_max = -1e300;
+    double b[4] = {1e300, -1e300, 1e300, -1e300};
     /* two particles per iteration: their gathers are independent, and side by side they
      * give the out-of-order core work to overlap with each other's dependent chains */
     ptrdiff_t i = lo_i;
@@ -127,31 +144,15 @@ MPM_HOT int g2p_range(const mpm_grid *g, const mpm_material *mat, mpm_particles 
         gathered o0, o1;
         gather_separable(g, g_node, p->x + 2 * i, &o0, shape, affine);
         gather_separable(g, g_node, p->x + 2 * i + 2, &o1, shape, affine);
-        const int st0 = particle_update(g, mat, p, i, &o0, dt, flip, axisym, affine);
-        const int st1 = particle_update(g, mat, p, i + 1, &o1, dt, flip, axisym, affine);
-        if ((st0 != STATUS_OK || st1 != STATUS_OK) && status == STATUS_OK) {
-            status = st0 != STATUS_OK ? st0 : st1;
-            *bad = st0 != STATUS_OK ? i : i + 1;
-        }
-        for (int k = 0; k < 2; k++) {
-            const double gx = p->x[2 * (i + k)], gy = p->x[2 * (i + k) + 1];
-            gx_min = gx < gx_min ? gx : gx_min; gx_max = gx > gx_max ? gx : gx_max;
-            gy_min = gy < gy_min ? gy : gy_min; gy_max = gy > gy_max ? gy : gy_max;
-        }
+        finish_particle(g, mat, p, i, &o0, dt, flip, &status, bad, b, axisym, affine);
+        finish_particle(g, mat, p, i + 1, &o1, dt, flip, &status, bad, b, axisym, affine);
     }
-    for (; i < hi_i; i++) {
+    if (i < hi_i) {
         gathered o;
         gather_separable(g, g_node, p->x + 2 * i, &o, shape, affine);
-        const int st = particle_update(g, mat, p, i, &o, dt, flip, axisym, affine);
-        if (st != STATUS_OK && status == STATUS_OK) {
-            status = st;
-            *bad = i;
-        }
-        const double gx = p->x[2 * i], gy = p->x[2 * i + 1];
-        gx_min = gx < gx_min ? gx : gx_min; gx_max = gx > gx_max ? gx : gx_max;
-        gy_min = gy < gy_min ? gy : gy_min; gy_max = gy > gy_max ? gy : gy_max;
+        finish_particle(g, mat, p, i, &o, dt, flip, &status, bad, b, axisym, affine);
     }
-    *box = status != STATUS_OK ? box_full(g) : support_box(g, gx_min, gx_max, gy_min, gy_max);
+    *box = status != STATUS_OK ? box_full(g) : support_box(g, b[0], b[1], b[2], b[3]);
     return status;
 }
 

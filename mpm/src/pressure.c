@@ -46,6 +46,7 @@
 #include <math.h>
 #include <string.h>
 #include "mpm.h"
+#include "constitutive.h"
 
 /* per cell: m, m xi, m eta, m xi^2, m xi eta, m eta^2, m p, m p xi, m p eta */
 #define P_NS P_WORK
@@ -53,12 +54,6 @@
 static inline double particle_pressure(const double *s)
 {
     return -(s[0] + s[1] + s[3]) * (1.0 / 3.0);
-}
-
-/* the pressure at the apex of the frictional models' yield surface (stress-free at or below) */
-static inline double apex_pressure(const mpm_material *m)
-{
-    return m->model == MODEL_DRUCKER_PRAGER && m->mu_dp > 0.0 ? -m->c_dp / m->mu_dp : 0.0;
 }
 
 static inline int carries_stress(const mpm_material *m, const mpm_particles *p, ptrdiff_t k)
