@@ -115,6 +115,43 @@ def test_two_threads_agree_with_one_to_round_off():
     _assert_same_state(two.particles, one.particles, rtol=1e-11)
 
 
+def _reorder(sim, order):
+    for a in sim.particles.as_tuple():
+        a[...] = a[order]
+
+
+def _cell_order(sim):
+    """The particles' order sorted by the row-major index of their cell (as sort.c does)."""
+    g, x = sim.grid, sim.particles.x
+    i = np.floor((x[:, 0] - g.ox) / g.h).astype(int)
+    j = np.floor((x[:, 1] - g.oy) / g.h).astype(int)
+    return np.argsort(j * g.nx + i, kind="stable")
+
+
+def test_two_threads_scatter_in_two_colours_when_sorted_and_in_private_grids_when_not():
+    sim = _simulation({}, threads=2)
+    _reorder(sim, _cell_order(sim))
+    # 560 particles in 14 cell rows of 40: a band must span two rows to keep the two next
+    # to it apart (the quadratic stencil reaches three node rows), so the bands are of 8
+    # blocks (140 particles, 3.5 rows), two per thread
+    assert _core.band_blocks(sim.particles.as_tuple(), sim.settings) == 8
+    _reorder(sim, np.random.default_rng(0).permutation(sim.particles.n))
+    assert _core.band_blocks(sim.particles.as_tuple(), sim.settings) == 0
+    assert _core.band_blocks(sim.particles.as_tuple(), {**sim.settings, "threads": 1}) == 0
+
+
+def test_unsorted_on_two_threads_the_private_grids_agree_with_one_thread():
+    perm = np.random.default_rng(1).permutation(560)
+    one, two = (_simulation({}, threads=t, sort_every=0) for t in (1, 2))
+    for sim in (one, two):
+        assert sim.particles.n == len(perm)
+        _reorder(sim, perm)
+    assert _core.band_blocks(two.particles.as_tuple(), two.settings) == 0
+    one.advance(STEPS)
+    two.advance(STEPS)
+    _assert_same_state(two.particles, one.particles, rtol=1e-11)
+
+
 def test_the_same_run_twice_on_two_threads_is_identical():
     a, b = _simulation({}, threads=2), _simulation({}, threads=2)
     a.advance(STEPS)

@@ -284,7 +284,7 @@ static PyObject *py_pressure_average(PyObject *self, PyObject *args)
     Py_BEGIN_ALLOW_THREADS
     status = mpm_check_inside(&g, &p, &bad);
     if (status == STATUS_OK) {
-        mpm_particle_boxes(&g, &p, threads, tbox);
+        mpm_particle_boxes(&g, &p, threads, tbox, NULL);
         mpm_pressure_average(&g, &m, &p, c_work, threads, tbox);
     }
     Py_END_ALLOW_THREADS
@@ -294,6 +294,24 @@ static PyObject *py_pressure_average(PyObject *self, PyObject *args)
         return NULL;
     }
     Py_RETURN_NONE;
+}
+
+/* band_blocks(particles, settings): which scatter mpm_advance's P2G takes for particles in
+ * this order on settings["threads"] threads: the blocks per band of the two-colour scatter,
+ * or 0 for the private grids (and with one thread) */
+static PyObject *py_band_blocks(PyObject *self, PyObject *args)
+{
+    PyObject *ptup, *s;
+    mpm_grid g; mpm_particles p;
+    int threads;
+    if (!PyArg_ParseTuple(args, "OO!", &ptup, &PyDict_Type, &s) || parse_particles(ptup, &p)
+        || parse_grid(s, &g) || parse_threads(s, &threads))
+        return NULL;
+    if (threads > 256) threads = 256;
+    if (threads <= 1) return PyLong_FromLong(0);
+    mpm_box tbox[256], bbox[256 * MPM_BLOCKS];
+    mpm_particle_boxes(&g, &p, threads, tbox, bbox);
+    return PyLong_FromLong(mpm_band_blocks(bbox, MPM_BLOCKS * threads));
 }
 
 static PyMethodDef methods[] = {
@@ -306,6 +324,8 @@ static PyMethodDef methods[] = {
     {"g2p", py_g2p, METH_VARARGS, "g2p(particles, g_node, settings) -> (status, bad)"},
     {"stress_update", py_stress_update, METH_VARARGS,
      "stress_update(stress (n,4), L (n,4), hoop_rate (n,), rho (n,), settings) in place"},
+    {"band_blocks", py_band_blocks, METH_VARARGS,
+     "band_blocks(particles, settings) -> blocks per band of the two-colour P2G, 0: private grids"},
     {"pressure_average", py_pressure_average, METH_VARARGS,
      "pressure_average(particles, settings): the linear-fit cell pressure, in place"},
     {NULL, NULL, 0, NULL}};

@@ -1,24 +1,31 @@
-/* boxes.c -- the support box of each thread's particles (tile t = particles n t / T ..
- * n (t + 1) / T), for the boxed P2G at the start of a call and after a sort; during the
- * step loop G2P computes the same boxes as it moves the particles. And the check, on
- * entry to the step loop, that every particle's support is on the grid (G2P checks it
- * after each move; this catches a call that starts from a failed state). */
+/* boxes.c -- the support boxes of each thread's tile and of each block (mpm.h), for the boxed
+ * P2G at the start of a call and after a sort; during the step loop G2P computes the same
+ * boxes as it moves the particles. And the check, on entry to the step loop, that every
+ * particle's support is on the grid (G2P checks it after each move; this catches a call
+ * that starts from a failed state). */
 #include <math.h>
 #include "mpm.h"
 #include "shape.h"
 
-void mpm_particle_boxes(const mpm_grid *g, const mpm_particles *p, int threads, mpm_box *tbox)
+void mpm_particle_boxes(const mpm_grid *g, const mpm_particles *p, int threads, mpm_box *tbox,
+                        mpm_box *bbox)
 {
     const int nt = threads > 0 ? threads : 1;
+    mpm_box own[256 * MPM_BLOCKS];
+    mpm_box *bb = bbox != NULL ? bbox : own;
     #pragma omp parallel for schedule(static) num_threads(nt)
-    for (int t = 0; t < nt; t++) {
+    for (int k = 0; k < MPM_BLOCKS * nt; k++) {
         double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
-        for (ptrdiff_t i = p->n * t / nt; i < p->n * (t + 1) / nt; i++) {
+        for (ptrdiff_t i = block_start(p->n, k, nt); i < block_start(p->n, k + 1, nt); i++) {
             const double x = p->x[2 * i], y = p->x[2 * i + 1];
             x0 = x < x0 ? x : x0; x1 = x > x1 ? x : x1;
             y0 = y < y0 ? y : y0; y1 = y > y1 ? y : y1;
         }
-        tbox[t] = support_box(g, x0, x1, y0, y1);
+        bb[k] = support_box(g, x0, x1, y0, y1);
+    }
+    for (int t = 0; t < nt; t++) {
+        tbox[t] = box_empty();
+        for (int k = t * MPM_BLOCKS; k < (t + 1) * MPM_BLOCKS; k++) tbox[t] = box_union(tbox[t], bb[k]);
     }
 }
 

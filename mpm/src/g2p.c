@@ -168,17 +168,15 @@ typedef int (*g2p_fn)(const mpm_grid *, const mpm_material *, mpm_particles *, c
 #define G2P_NAME(suffix, shape, axisym, affine) g2p_##suffix,
 static const g2p_fn g2p_variants[8] = {MPM_VARIANTS(G2P_NAME)};
 
-/* Chunks per tile of the gather. The particles of one tile cost unequal work (those that
- * are stress-free skip the return map), so with one static share per thread the faster
- * thread waited at the next barrier (libgomp held 13.6 % of a two-thread run at 1e4
- * particles). Each thread takes the chunks of its own tile in order, then helps with the
- * others' remaining chunks; a particle's update does not depend on who does it, so the
- * results are the same whatever the schedule. */
-#define G2P_CHUNKS 16
-
+/* The gather deals out the blocks of the tiles (mpm.h). The particles of one tile cost
+ * unequal work (those that are stress-free skip the return map), so with one static share
+ * per thread the faster thread waited at the next barrier (libgomp held 13.6 % of a
+ * two-thread run at 1e4 particles). Each thread takes the blocks of its own tile in order,
+ * then helps with the others' remaining blocks; a particle's update does not depend on who
+ * does it, so the results are the same whatever the schedule. */
 int mpm_g2p_boxed(const mpm_grid *g, const mpm_material *mat, mpm_particles *p,
                   const double *g_node, double dt, double flip, int threads, ptrdiff_t *bad,
-                  mpm_box *tbox)
+                  mpm_box *tbox, mpm_box *bbox)
 {
     const g2p_fn fn = g2p_variants[mpm_variant(g)];
     const int nt = threads > 0 ? threads : 1;
@@ -189,11 +187,8 @@ int mpm_g2p_boxed(const mpm_grid *g, const mpm_material *mat, mpm_particles *p,
         *bad = status == STATUS_OK ? -1 : first_bad;
         return status;
     }
-    int taken[256];                 /* chunks of tile t handed out so far */
-    mpm_box cbox[256 * G2P_CHUNKS];
+    int taken[256];                 /* blocks of tile t handed out so far */
     for (int t = 0; t < nt; t++) taken[t] = 0;
-    /* tile t = the particles n t / T .. n (t + 1) / T, as in mpm_p2g_boxed; chunk c of it
-     * the share c / G2P_CHUNKS of the tile */
     #pragma omp parallel num_threads(nt)
     {
         #pragma omp for schedule(static)
@@ -204,17 +199,16 @@ int mpm_g2p_boxed(const mpm_grid *g, const mpm_material *mat, mpm_particles *p,
                     int c;
                     #pragma omp atomic capture
                     c = taken[t]++;
-                    if (c >= G2P_CHUNKS) break;
-                    const ptrdiff_t lo = p->n * t / nt, len = p->n * (t + 1) / nt - lo;
-                    ptrdiff_t b = -1;
-                    const int st = fn(g, mat, p, g_node, dt, flip, lo + len * c / G2P_CHUNKS,
-                                      lo + len * (c + 1) / G2P_CHUNKS, &b,
-                                      &cbox[t * G2P_CHUNKS + c]);
+                    if (c >= MPM_BLOCKS) break;
+                    const int b = t * MPM_BLOCKS + c;
+                    ptrdiff_t first = -1;
+                    const int st = fn(g, mat, p, g_node, dt, flip, block_start(p->n, b, nt),
+                                      block_start(p->n, b + 1, nt), &first, &bbox[b]);
                     if (st != STATUS_OK) {
                         #pragma omp critical(mpm_g2p_bad)
                         {
-                            if (b < first_bad) {
-                                first_bad = b;
+                            if (first < first_bad) {
+                                first_bad = first;
                                 status = st;
                             }
                         }
@@ -224,9 +218,8 @@ int mpm_g2p_boxed(const mpm_grid *g, const mpm_material *mat, mpm_particles *p,
         }
     }
     for (int t = 0; t < nt; t++) {
-        mpm_box u = box_empty();
-        for (int c = 0; c < G2P_CHUNKS; c++) u = box_union(u, cbox[t * G2P_CHUNKS + c]);
-        tbox[t] = u;
+        tbox[t] = box_empty();
+        for (int b = t * MPM_BLOCKS; b < (t + 1) * MPM_BLOCKS; b++) tbox[t] = box_union(tbox[t], bbox[b]);
     }
     *bad = status == STATUS_OK ? -1 : first_bad;
     return status;
@@ -236,7 +229,7 @@ int mpm_g2p(const mpm_grid *g, const mpm_material *mat, const mpm_bc *bc, mpm_pa
         const double *g_node, double dt, double flip, int threads, ptrdiff_t *bad)
 {
     (void)bc;
-    mpm_box tbox[256];
+    mpm_box tbox[256], bbox[256 * MPM_BLOCKS];
     const int nt = threads < 1 ? 1 : threads > 256 ? 256 : threads;
-    return mpm_g2p_boxed(g, mat, p, g_node, dt, flip, nt, bad, tbox);
+    return mpm_g2p_boxed(g, mat, p, g_node, dt, flip, nt, bad, tbox, bbox);
 }

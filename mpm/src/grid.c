@@ -109,7 +109,9 @@ void mpm_grid_update_boxed(const mpm_grid *g, const mpm_bc *bc, double *g_node, 
         for (int k = 1; k <= i0 && ig - k > i0; k++) mirror_column(g, g_node, ig + k, ig - k, 1, r);
     for (int k = 1; k <= j0; k++) mirror_row(g, g_node, j0 - k, j0 + k, 1, mirror_y, r);
     const int ja = j0 > r.j0 ? j0 : r.j0, ia = i0 > r.i0 ? i0 : r.i0;
-    #pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : 1)
+    /* rows dealt out in turn: the lower rows hold the spreading mass, the upper ones mostly
+     * empty nodes (a static split in halves left one thread most of the work) */
+    #pragma omp parallel for schedule(static, 1) num_threads(threads > 0 ? threads : 1)
     for (int j = ja; j < r.j1; j++) {
         const double y = g->oy + j * g->h;
         for (int i = ia; i < r.i1; i++) {

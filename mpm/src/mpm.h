@@ -100,6 +100,20 @@ static inline mpm_box box_union(mpm_box a, mpm_box b)
     return (mpm_box){a.i0 < b.i0 ? a.i0 : b.i0, a.i1 > b.i1 ? a.i1 : b.i1,
                      a.j0 < b.j0 ? a.j0 : b.j0, a.j1 > b.j1 ? a.j1 : b.j1};
 }
+static inline int box_is_empty(mpm_box b) { return b.i0 >= b.i1 || b.j0 >= b.j1; }
+
+/* Tiles and blocks of the particles (in their sorted order). Thread t's tile is the
+ * particles n t / T .. n (t + 1) / T, cut into MPM_BLOCKS blocks of equal count: block b
+ * (of MPM_BLOCKS T) is the share (b % MPM_BLOCKS) / MPM_BLOCKS of tile b / MPM_BLOCKS. The
+ * gather deals out blocks; the parallel scatter, bands of consecutive blocks. */
+#define MPM_BLOCKS 16
+static inline ptrdiff_t tile_start(ptrdiff_t n, int t, int nt) { return n * t / nt; }
+static inline ptrdiff_t block_start(ptrdiff_t n, int b, int nt)
+{
+    const int t = b / MPM_BLOCKS;
+    const ptrdiff_t lo = tile_start(n, t, nt), len = tile_start(n, t + 1, nt) - lo;
+    return lo + len * (b % MPM_BLOCKS) / MPM_BLOCKS;
+}
 
 /* shape.c: weights of every particle (tests and diagnostics; the hot loops inline shape.h) */
 void mpm_shape_weights(const mpm_grid *g, const double *p_x, ptrdiff_t n,
@@ -107,16 +121,24 @@ void mpm_shape_weights(const mpm_grid *g, const double *p_x, ptrdiff_t n,
 
 /* p2g.c: scatter mass, momentum, internal force and gravity; g_work holds (threads-1)
  * private grids. mpm_p2g clears and fills the whole grid; mpm_p2g_boxed clears only `clear`,
- * thread t scatters its particles n t / T .. n (t + 1) / T, which must lie inside tbox[t],
- * and the private grids are summed over `region` (which holds every tbox). */
+ * and thread t's tile has its supports inside tbox[t]. The particles scatter into g_node
+ * itself, in bands of two colours, when bbox (the boxes of the MPM_BLOCKS T blocks, or NULL)
+ * lets them, else tile by tile into private grids summed over `region` (which holds every
+ * tbox). */
 void mpm_p2g(const mpm_grid *g, const mpm_particles *p, double gravity, double *g_node,
              double *g_work, int threads);
 void mpm_p2g_boxed(const mpm_grid *g, const mpm_particles *p, double gravity, double *g_node,
                    double *g_work, int threads, mpm_box clear, mpm_box region,
-                   const mpm_box *tbox);
+                   const mpm_box *tbox, const mpm_box *bbox);
 
-/* boxes.c: tbox[t] = the support box of thread t's particles (threads >= 1 entries) */
-void mpm_particle_boxes(const mpm_grid *g, const mpm_particles *p, int threads, mpm_box *tbox);
+/* p2g.c: the blocks per band of the two-colour scatter for these block boxes (1, 2, 4 or 8),
+ * or 0 when no band size keeps the bands of a colour apart (then private grids are used) */
+int mpm_band_blocks(const mpm_box *bbox, int n_blocks);
+
+/* boxes.c: tbox[t] = the support box of thread t's tile (threads >= 1 entries) and, unless
+ * bbox is NULL, bbox[b] that of block b (MPM_BLOCKS threads entries) */
+void mpm_particle_boxes(const mpm_grid *g, const mpm_particles *p, int threads, mpm_box *tbox,
+                        mpm_box *bbox);
 /* boxes.c: STATUS_OK, or STATUS_LEFT_GRID / STATUS_NONFINITE and *bad for the first
  * particle whose support is not on the grid */
 int mpm_check_inside(const mpm_grid *g, const mpm_particles *p, ptrdiff_t *bad);
@@ -137,10 +159,11 @@ void mpm_stress_update(const mpm_material *m, double s[4], const double L[4], do
 /* g2p.c: gather velocities, move particles, update J and stress; returns STATUS_* */
 int mpm_g2p(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc, mpm_particles *p,
         const double *g_node, double dt, double flip, int threads, ptrdiff_t *bad);
-/* the same, also giving tbox[t], the support box of thread t's particles at their new place */
+/* the same, also giving the support boxes of the particles at their new place: tbox[t] of
+ * thread t's tile and (with two threads or more) bbox[b] of block b */
 int mpm_g2p_boxed(const mpm_grid *g, const mpm_material *m, mpm_particles *p,
                   const double *g_node, double dt, double flip, int threads, ptrdiff_t *bad,
-                  mpm_box *tbox);
+                  mpm_box *tbox, mpm_box *bbox);
 
 /* sort.c: particles reordered by grid cell (counting sort, row-major cells) and back */
 typedef struct {

@@ -10,13 +10,17 @@
  * Axisymmetric (Sulsky & Schreyer 1996, Comput. Methods Appl. Mech. Eng. 139:409): with mass
  * and volume per radian, the radial force has the extra hoop term - V_p sigma_tt N_Ip / r_p.
  *
- * Race-free in parallel: thread t scatters into a private copy of the grid (thread 0 into
- * g_node itself, the others into g_work), then the copies are summed node by node. Only
- * the box of each thread's particles is cleared and summed: with the particles sorted by
- * cell, the boxes of two threads barely overlap, so the parallel scatter costs about one
- * active grid of extra work, not one whole grid per thread. For a fixed thread count the
- * result is deterministic.
+ * Race-free in parallel, without atomics. The particles are cut in bands of consecutive
+ * blocks (mpm.h). With the particles sorted by cell the bands are stacked in rows, and when
+ * the boxes of every other band are apart (bands at least two cell rows thick) the even
+ * bands scatter into the grid at once, then the odd ones: two colours, no private grid.
+ * Otherwise (few particles, or unsorted) thread t scatters its tile into a private copy of
+ * the grid (thread 0 into g_node itself, the others into g_work), and the copies are summed
+ * over their boxes only.
+ * For a fixed thread count the result is deterministic; it differs from one thread's in
+ * the order of summation only.
  */
+#include <limits.h>
 #include <string.h>
 #include "mpm.h"
 #include "shape.h"
@@ -103,9 +107,28 @@ static void clear_box(const mpm_grid *g, double *gn, mpm_box b)
         memset(gn + ((ptrdiff_t)j * g->nx + b.i0) * G_NF, 0, (size_t)(b.i1 - b.i0) * G_NF * sizeof(double));
 }
 
+/* The finest bands, of 1, 2, 4 or 8 consecutive blocks, that stack in two colours: every
+ * band of a colour (band index % 2) lies in rows above the last one of that colour, so the
+ * bands of one colour share no node. 0 when no band size does (few particles, unsorted). */
+int mpm_band_blocks(const mpm_box *bbox, int n_blocks)
+{
+    for (int size = 1; size <= MPM_BLOCKS / 2; size *= 2) {
+        int top[2] = {INT_MIN, INT_MIN}, stacked = 1;
+        for (int k = 0; k < n_blocks / size && stacked; k++) {
+            mpm_box u = box_empty();
+            for (int b = k * size; b < (k + 1) * size; b++) u = box_union(u, bbox[b]);
+            if (box_is_empty(u)) continue;
+            stacked = u.j0 >= top[k % 2];
+            top[k % 2] = u.j1;
+        }
+        if (stacked) return size;
+    }
+    return 0;
+}
+
 void mpm_p2g_boxed(const mpm_grid *g, const mpm_particles *p, double gravity, double *g_node,
                    double *g_work, int threads, mpm_box clear, mpm_box region,
-                   const mpm_box *tbox)
+                   const mpm_box *tbox, const mpm_box *bbox)
 {
     const ptrdiff_t len = (ptrdiff_t)g->nx * g->ny * G_NF;
     if (threads <= 1) {
@@ -113,21 +136,50 @@ void mpm_p2g_boxed(const mpm_grid *g, const mpm_particles *p, double gravity, do
         scatter_range(g, p, gravity, g_node, 0, p->n);
         return;
     }
-    /* tile t = the particles n t / T .. n (t + 1) / T and grid t (0: g_node itself); one
-     * tile per thread when OpenMP grants them all, still correct when it grants fewer */
     const int nt = threads;
-    /* thread 0 clears g_node itself before it scatters into it: no barrier between the
-     * clear and the scatter (a clear shared out by rows needed one) */
+    const int size = bbox != NULL ? mpm_band_blocks(bbox, MPM_BLOCKS * nt) : 0;
+    if (size > 0) {
+        /* Two colours: the even bands scatter into g_node side by side, then the odd ones;
+         * no private grid is cleared or summed. Sorted by cell, the bands stack in rows, and
+         * a band two rows of cells thick keeps its neighbours apart. The bands of a colour
+         * are dealt out as threads come free (thin bands, so that a slower thread keeps
+         * the other waiting for one band at most); where two bands share a node the even
+         * one adds first, whoever scatters them. */
+        const int n_pairs = MPM_BLOCKS * nt / size / 2;
+        #pragma omp parallel num_threads(threads)
+        {
+            #pragma omp for schedule(static)
+            for (int j = clear.j0; j < clear.j1; j++) {
+                if (clear.i0 >= clear.i1) continue;
+                memset(g_node + ((ptrdiff_t)j * g->nx + clear.i0) * G_NF, 0,
+                       (size_t)(clear.i1 - clear.i0) * G_NF * sizeof(double));
+            }
+            for (int colour = 0; colour < 2; colour++) {
+                #pragma omp for schedule(dynamic, 1)
+                for (int q = 0; q < n_pairs; q++) {
+                    const int k = 2 * q + colour;
+                    scatter_range(g, p, gravity, g_node, block_start(p->n, k * size, nt),
+                                  block_start(p->n, (k + 1) * size, nt));
+                }
+            }
+        }
+        return;
+    }
+    /* tile t (mpm.h) into grid t (0: g_node itself); one tile per thread when OpenMP grants
+     * them all, still correct when it grants fewer. Thread 0 clears g_node itself before it
+     * scatters into it: no barrier between the clear and the scatter (a clear shared out by
+     * rows needed one) */
     #pragma omp parallel num_threads(threads)
     {
         #pragma omp for schedule(static)
         for (int t = 0; t < nt; t++) {
             double *gn = t == 0 ? g_node : g_work + (t - 1) * len;
             clear_box(g, gn, t == 0 ? clear : tbox[t]);
-            scatter_range(g, p, gravity, gn, p->n * t / nt, p->n * (t + 1) / nt);
+            scatter_range(g, p, gravity, gn, tile_start(p->n, t, nt), tile_start(p->n, t + 1, nt));
         }
-        /* each row of the region: add the private grids where their boxes cover it */
-        #pragma omp for schedule(static)
+        /* each row of the region: add the private grids where their boxes cover it (rows
+         * dealt out in turn: the boxes cover some rows only) */
+        #pragma omp for schedule(static, 1)
         for (int j = region.j0; j < region.j1; j++) {
             for (int u = 1; u < nt; u++) {
                 const mpm_box b = tbox[u];
@@ -147,5 +199,5 @@ void mpm_p2g(const mpm_grid *g, const mpm_particles *p, double gravity, double *
     mpm_box tbox[256];
     const int nt = threads < 1 ? 1 : threads > 256 ? 256 : threads;
     for (int t = 0; t < nt; t++) tbox[t] = box_full(g);
-    mpm_p2g_boxed(g, p, gravity, g_node, g_work, nt, box_full(g), box_full(g), tbox);
+    mpm_p2g_boxed(g, p, gravity, g_node, g_work, nt, box_full(g), box_full(g), tbox, NULL);
 }

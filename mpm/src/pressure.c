@@ -148,7 +148,7 @@ void mpm_pressure_average(const mpm_grid *g, const mpm_material *m, mpm_particle
         for (int j = b.j0; j < b.j1; j++)
             if (b.i1 > b.i0) memset(mine + P_NS * ((ptrdiff_t)j * g->nx + b.i0), 0,
                                     sizeof(double) * P_NS * (size_t)(b.i1 - b.i0));
-        for (ptrdiff_t k = p->n * t / nt; k < p->n * (t + 1) / nt; k++) {
+        for (ptrdiff_t k = tile_start(p->n, t, nt); k < tile_start(p->n, t + 1, nt); k++) {
             if (!carries_stress(m, p, k)) continue;
             int i, j;
             double xi, eta;
@@ -162,7 +162,7 @@ void mpm_pressure_average(const mpm_grid *g, const mpm_material *m, mpm_particle
     }
     #pragma omp parallel for schedule(static) num_threads(nt)
     for (int t = 0; t < nt; t++) {
-        for (ptrdiff_t k = p->n * t / nt; k < p->n * (t + 1) / nt; k++) {
+        for (ptrdiff_t k = tile_start(p->n, t, nt); k < tile_start(p->n, t + 1, nt); k++) {
             if (!carries_stress(m, p, k)) continue;
             double *s = p->stress + 4 * k;
             int i, j;

@@ -20,7 +20,7 @@ int mpm_advance(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc, mpm_
             int threads, int sort_every, int pressure, long *steps_done, ptrdiff_t *bad)
 {
     const int nt = threads < 1 ? 1 : threads > 256 ? 256 : threads;
-    mpm_box tbox[256];
+    mpm_box tbox[256], bbox[256 * MPM_BLOCKS];
     mpm_sorter sorter;
     const int sorting = sort_every > 0 && p->n > 1;
     mpm_bc now = *bc;           /* bc->gate_y is the gate's bottom at t = 0 */
@@ -48,20 +48,21 @@ int mpm_advance(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc, mpm_
         }
         mpm_sort_by_cell(g, p, &sorter, nt);
     }
-    mpm_particle_boxes(g, p, nt, tbox);
+    mpm_particle_boxes(g, p, nt, tbox, bbox);
     mpm_box last = box_full(g);         /* what g_node holds on entry is unknown: clear it all */
     for (step = 0; step < n_steps; step++) {
         now.gate_y = bc->gate_y + bc->gate_speed * (t0 + step * dt);
         if (sorting && step > 0 && step % sort_every == 0) {
             mpm_sort_by_cell(g, p, &sorter, nt);
-            mpm_particle_boxes(g, p, nt, tbox);
+            mpm_particle_boxes(g, p, nt, tbox, bbox);
         }
         mpm_box active = box_empty();
         for (int t = 0; t < nt; t++) active = box_union(active, tbox[t]);
         const mpm_box region = mpm_region_with_mirrors(g, &now, active);
-        mpm_p2g_boxed(g, p, bc->gravity, g_node, g_work, nt, box_union(last, region), region, tbox);
+        mpm_p2g_boxed(g, p, bc->gravity, g_node, g_work, nt, box_union(last, region), region, tbox,
+                      bbox);
         mpm_grid_update_boxed(g, &now, g_node, dt, nt, region);
-        status = mpm_g2p_boxed(g, m, p, g_node, dt, flip, nt, bad, tbox);
+        status = mpm_g2p_boxed(g, m, p, g_node, dt, flip, nt, bad, tbox, bbox);
         last = region;
         if (status != STATUS_OK) break;
         if (c_work != NULL) mpm_pressure_average(g, m, p, c_work, nt, tbox);
