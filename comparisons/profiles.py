@@ -37,6 +37,8 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from mpm import _core
+
 __all__ = [
     "project_cloud",
     "main_mass",
@@ -152,19 +154,28 @@ def project_cloud(x, geometry):
 
 
 def _main_mask(p_x, spacing, link, weights):
-    """Boolean mask of the largest connected component (validated inputs)."""
+    """Boolean mask of the largest connected component (validated inputs).
+
+    The components come from ``mpm._core.cloud_components`` (points linked at distances
+    <= ``link * spacing``, numbered in the order of their lowest index); they equal the
+    graph of ``cKDTree.query_pairs`` put through scipy's ``connected_components``
+    (``_main_mask_scipy``, kept as its twin for the tests) at a tenth of the cost.
+    """
+    n = p_x.shape[0]
+    if n == 1:
+        return np.ones(1, dtype=bool)
+    labels, n_comp = _core.cloud_components(p_x, link * spacing)
+    size = np.bincount(labels, weights=weights, minlength=n_comp)
+    return labels == np.argmax(size)
+
+
+def _main_mask_scipy(p_x, spacing, link, weights):
+    """``_main_mask`` from scipy's KD-tree and graph components (the tests' twin)."""
     n = p_x.shape[0]
     if n == 1:
         return np.ones(1, dtype=bool)
     pairs = cKDTree(p_x).query_pairs(link * spacing, output_type="ndarray")
-    # the graph in CSR directly (rows sorted by a counting pass): building it through a COO
-    # matrix was half the cost of a front at each series output
-    # (float64 data and int32 indices are what connected_components works in: no copy)
-    rows, cols = pairs[:, 0], pairs[:, 1]
-    order = np.argsort(rows, kind="stable")
-    indptr = np.zeros(n + 1, dtype=np.int32)
-    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
-    graph = csr_matrix((np.ones(len(pairs)), cols[order].astype(np.int32), indptr), shape=(n, n))
+    graph = csr_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     n_comp, labels = connected_components(graph, directed=False)
     size = np.bincount(labels, weights=weights, minlength=n_comp)
     return labels == np.argmax(size)

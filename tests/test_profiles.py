@@ -157,6 +157,57 @@ def test_main_mass_by_mass_picks_the_heavier_blob():
     assert_allclose(P.connected_front(p_x, D, mass=mass), 0.52, rtol=0, atol=EPS)
 
 
+def _scipy_labels(x, r):
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+    pairs = cKDTree(x).query_pairs(r, output_type="ndarray")
+    n = len(x)
+    graph = csr_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    return connected_components(graph, directed=False)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_cloud_components_equal_scipys_kd_tree_graph_label_for_label(seed):
+    from mpm import _core
+    rng = np.random.default_rng(seed)
+    # clumps and strays at several densities: from one giant component to many small ones
+    x = np.concatenate([rng.normal(c, 0.02 * (seed + 1), size=(300, 2))
+                        for c in rng.uniform(0, 0.5, size=(4, 2))]
+                       + [rng.uniform(-0.2, 0.8, size=(100, 2))])
+    for r in (0.003, 0.01, 0.03):
+        labels, n = _core.cloud_components(x, r)
+        n_ref, ref = _scipy_labels(x, r)
+        assert n == n_ref
+        assert np.array_equal(labels, ref)
+
+
+def test_cloud_components_link_at_exactly_the_distance_and_order_by_lowest_index():
+    from mpm import _core
+    # a unit lattice: neighbours at exactly 1 link, diagonals (sqrt 2) do not at r = 1
+    x = np.array([[3.0, 0.0], [0.0, 0.0], [1.0, 0.0], [5.0, 5.0], [4.0, 0.0], [6.0, 6.0]])
+    labels, n = _core.cloud_components(x, 1.0)
+    assert n == 4
+    assert labels.tolist() == [0, 1, 1, 2, 0, 3]
+    n_ref, ref = _scipy_labels(x, 1.0)
+    assert np.array_equal(labels, ref)
+    # two equal components: the main mass is the one holding the lowest index, in both
+    assert P.main_mass(x[:5], 1.0, link=1.0).tolist() == [True, False, False, False, True]
+    assert np.array_equal(P._main_mask(x, 1.0, 1.0, None), P._main_mask_scipy(x, 1.0, 1.0, None))
+
+
+def test_cloud_components_refuse_bad_input():
+    from mpm import _core
+    with pytest.raises(ValueError, match="non-finite"):
+        _core.cloud_components(np.array([[0.0, 0.0], [np.nan, 1.0]]), 1.0)
+    with pytest.raises(ValueError, match="positive"):
+        _core.cloud_components(np.zeros((2, 2)), 0.0)
+    with pytest.raises(ValueError, match=r"\(n, 2\)"):
+        _core.cloud_components(np.zeros((2, 3)), 1.0)
+    with pytest.raises(ValueError, match="1e9"):
+        _core.cloud_components(np.array([[0.0, 0.0], [1e12, 0.0]]), 1.0)
+
+
 def test_link_sets_the_neighbour_distance():
     p_x = np.array([[0.005, 0.005], [0.021, 0.005]])  # 1.6 d apart
     assert_allclose(P.connected_front(p_x, D), 0.01, rtol=0, atol=EPS)

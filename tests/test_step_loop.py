@@ -128,16 +128,37 @@ def _cell_order(sim):
     return np.argsort(j * g.nx + i, kind="stable")
 
 
+def _wide_simulation(threads):
+    """A column of 56,000 particles: tiles of 28,000 on two threads, above the size from
+    which P2G scatters in two colours (p2g.c, COLOUR_MIN_TILE)."""
+    return _simulation({"domain": {"cell_size": 0.001}}, threads=threads)
+
+
 def test_two_threads_scatter_in_two_colours_when_sorted_and_in_private_grids_when_not():
-    sim = _simulation({}, threads=2)
+    sim = _wide_simulation(threads=2)
+    assert sim.particles.n == 56000
     _reorder(sim, _cell_order(sim))
-    # 560 particles in 14 cell rows of 40: a band must span two rows to keep the two next
-    # to it apart (the quadratic stencil reaches three node rows), so the bands are of 8
-    # blocks (140 particles, 3.5 rows), two per thread
-    assert _core.band_blocks(sim.particles.as_tuple(), sim.settings) == 8
+    # bands of one block (1,750 particles, 4.4 rows of 400) keep the bands next to them apart
+    # (a band must span two rows: the quadratic stencil reaches three node rows)
+    assert _core.band_blocks(sim.particles.as_tuple(), sim.settings) == 1
     _reorder(sim, np.random.default_rng(0).permutation(sim.particles.n))
     assert _core.band_blocks(sim.particles.as_tuple(), sim.settings) == 0
-    assert _core.band_blocks(sim.particles.as_tuple(), {**sim.settings, "threads": 1}) == 0
+    one = {**sim.settings, "threads": 1}
+    _reorder(sim, _cell_order(sim))
+    assert _core.band_blocks(sim.particles.as_tuple(), one) == 0
+    # the small column's tiles (280 particles) scatter into private grids, sorted or not
+    small = _simulation({}, threads=2)
+    _reorder(small, _cell_order(small))
+    assert _core.band_blocks(small.particles.as_tuple(), small.settings) == 0
+
+
+def test_two_colour_scatter_on_two_threads_agrees_with_one_thread_and_repeats_exactly():
+    one, two, again = _wide_simulation(1), _wide_simulation(2), _wide_simulation(2)
+    for sim in (one, two, again):
+        sim.advance(10)
+    _assert_same_state(two.particles, one.particles, rtol=1e-11)
+    for name in ("x", "v", "stress", "J"):
+        assert np.array_equal(getattr(two.particles, name), getattr(again.particles, name))
 
 
 def test_unsorted_on_two_threads_the_private_grids_agree_with_one_thread():
@@ -146,7 +167,6 @@ def test_unsorted_on_two_threads_the_private_grids_agree_with_one_thread():
     for sim in (one, two):
         assert sim.particles.n == len(perm)
         _reorder(sim, perm)
-    assert _core.band_blocks(two.particles.as_tuple(), two.settings) == 0
     one.advance(STEPS)
     two.advance(STEPS)
     _assert_same_state(two.particles, one.particles, rtol=1e-11)

@@ -296,9 +296,50 @@ static PyObject *py_pressure_average(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+/* cloud_components(p_x (n, 2) float64, r) -> (labels (n,) intp, n_components) */
+static PyObject *py_cloud_components(PyObject *self, PyObject *args)
+{
+    PyObject *x_obj;
+    double r;
+    if (!PyArg_ParseTuple(args, "Od", &x_obj, &r)) return NULL;
+    if (!(r > 0.0) || !isfinite(r)) {
+        PyErr_SetString(PyExc_ValueError, "r must be a positive finite distance");
+        return NULL;
+    }
+    PyArrayObject *xa = (PyArrayObject *)PyArray_FROMANY(x_obj, NPY_DOUBLE, 2, 2,
+                                                         NPY_ARRAY_IN_ARRAY);
+    if (xa == NULL) return NULL;
+    if (PyArray_DIM(xa, 1) != 2) {
+        Py_DECREF(xa);
+        PyErr_SetString(PyExc_ValueError, "p_x must be an (n, 2) array");
+        return NULL;
+    }
+    npy_intp n = PyArray_DIM(xa, 0);
+    PyArrayObject *labels = (PyArrayObject *)PyArray_ZEROS(1, &n, NPY_INTP, 0);
+    if (labels == NULL) {
+        Py_DECREF(xa);
+        return NULL;
+    }
+    ptrdiff_t count = 0;
+    int status;
+    Py_BEGIN_ALLOW_THREADS
+    status = mpm_cloud_components((const double *)PyArray_DATA(xa), n, r,
+                                  (ptrdiff_t *)PyArray_DATA(labels), &count);
+    Py_END_ALLOW_THREADS
+    Py_DECREF(xa);
+    if (status != 0) {
+        Py_DECREF(labels);
+        if (status == STATUS_NO_MEMORY) return PyErr_NoMemory();
+        PyErr_SetString(PyExc_ValueError, status == STATUS_NONFINITE
+                        ? "p_x holds a non-finite position"
+                        : "the cloud spans more than 1e9 link distances");
+        return NULL;
+    }
+    return Py_BuildValue("Nn", labels, (Py_ssize_t)count);
+}
+
 /* band_blocks(particles, settings): which scatter mpm_advance's P2G takes for particles in
- * this order on settings["threads"] threads: the blocks per band of the two-colour scatter,
- * or 0 for the private grids (and with one thread) */
+ * this order on settings["threads"] threads (mpm_p2g_bands) */
 static PyObject *py_band_blocks(PyObject *self, PyObject *args)
 {
     PyObject *ptup, *s;
@@ -308,10 +349,10 @@ static PyObject *py_band_blocks(PyObject *self, PyObject *args)
         || parse_grid(s, &g) || parse_threads(s, &threads))
         return NULL;
     if (threads > 256) threads = 256;
-    if (threads <= 1) return PyLong_FromLong(0);
+    if (threads < 1) threads = 1;
     mpm_box tbox[256], bbox[256 * MPM_BLOCKS];
     mpm_particle_boxes(&g, &p, threads, tbox, bbox);
-    return PyLong_FromLong(mpm_band_blocks(bbox, MPM_BLOCKS * threads));
+    return PyLong_FromLong(mpm_p2g_bands(&p, threads, bbox));
 }
 
 static PyMethodDef methods[] = {
@@ -324,6 +365,8 @@ static PyMethodDef methods[] = {
     {"g2p", py_g2p, METH_VARARGS, "g2p(particles, g_node, settings) -> (status, bad)"},
     {"stress_update", py_stress_update, METH_VARARGS,
      "stress_update(stress (n,4), L (n,4), hoop_rate (n,), rho (n,), settings) in place"},
+    {"cloud_components", py_cloud_components, METH_VARARGS,
+     "cloud_components(p_x, r) -> (labels, n): components of points linked at distance <= r"},
     {"band_blocks", py_band_blocks, METH_VARARGS,
      "band_blocks(particles, settings) -> blocks per band of the two-colour P2G, 0: private grids"},
     {"pressure_average", py_pressure_average, METH_VARARGS,

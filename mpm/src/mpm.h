@@ -131,9 +131,10 @@ void mpm_p2g_boxed(const mpm_grid *g, const mpm_particles *p, double gravity, do
                    double *g_work, int threads, mpm_box clear, mpm_box region,
                    const mpm_box *tbox, const mpm_box *bbox);
 
-/* p2g.c: the blocks per band of the two-colour scatter for these block boxes (1, 2, 4 or 8),
- * or 0 when no band size keeps the bands of a colour apart (then private grids are used) */
-int mpm_band_blocks(const mpm_box *bbox, int n_blocks);
+/* p2g.c: the scatter mpm_p2g_boxed takes: the blocks per band of the two-colour scatter (1,
+ * 2, 4 or 8), or 0 for the private grids (one thread, no block boxes, small tiles, or no
+ * band size that keeps the bands of a colour apart) */
+int mpm_p2g_bands(const mpm_particles *p, int threads, const mpm_box *bbox);
 
 /* boxes.c: tbox[t] = the support box of thread t's tile (threads >= 1 entries) and, unless
  * bbox is NULL, bbox[b] that of block b (MPM_BLOCKS threads entries) */
@@ -185,6 +186,13 @@ enum { PRESSURE_PARTICLE = 0, PRESSURE_LINEAR = 1 };
 #define P_WORK 9
 void mpm_pressure_average(const mpm_grid *g, const mpm_material *m, mpm_particles *p,
                           double *c_work, int threads, const mpm_box *tbox);
+
+/* cloud.c: the components of the points x (n, 2) linked at distances <= r; labels[i]
+ * numbers them in the order of their lowest index. Returns 0, STATUS_NONFINITE,
+ * STATUS_NO_MEMORY or CLOUD_TOO_SPREAD (more than 1e9 cells of side r across). */
+enum { CLOUD_TOO_SPREAD = 4 };
+int mpm_cloud_components(const double *x, ptrdiff_t n, double r, ptrdiff_t *labels,
+                         ptrdiff_t *n_components);
 
 /* step.c: n_steps of USL; returns STATUS_* (or STATUS_NO_MEMORY) and the steps done.
  * sort_every > 0 sorts the particles by cell every that many steps (they are handed back

@@ -110,7 +110,14 @@ static void clear_box(const mpm_grid *g, double *gn, mpm_box b)
 /* The finest bands, of 1, 2, 4 or 8 consecutive blocks, that stack in two colours: every
  * band of a colour (band index % 2) lies in rows above the last one of that colour, so the
  * bands of one colour share no node. 0 when no band size does (few particles, unsorted). */
-int mpm_band_blocks(const mpm_box *bbox, int n_blocks)
+/* The two colours pay for large tiles only. With small ones the private grids are small
+ * too, and each thread keeps its tile's particles and grid in its own cache from one step
+ * to the next (two threads, the bench column, alternating runs: at 5,000 particles a tile
+ * the colours were 9 % slower, at 50,000 and 200,000 4-6 % faster). 16,384 particles hold
+ * about 2 MB of state, a core's L2 cache here. */
+#define COLOUR_MIN_TILE 16384
+
+static int band_blocks(const mpm_box *bbox, int n_blocks)
 {
     for (int size = 1; size <= MPM_BLOCKS / 2; size *= 2) {
         int top[2] = {INT_MIN, INT_MIN}, stacked = 1;
@@ -126,6 +133,12 @@ int mpm_band_blocks(const mpm_box *bbox, int n_blocks)
     return 0;
 }
 
+int mpm_p2g_bands(const mpm_particles *p, int threads, const mpm_box *bbox)
+{
+    if (threads <= 1 || bbox == NULL || p->n / threads < COLOUR_MIN_TILE) return 0;
+    return band_blocks(bbox, MPM_BLOCKS * threads);
+}
+
 void mpm_p2g_boxed(const mpm_grid *g, const mpm_particles *p, double gravity, double *g_node,
                    double *g_work, int threads, mpm_box clear, mpm_box region,
                    const mpm_box *tbox, const mpm_box *bbox)
@@ -137,7 +150,7 @@ void mpm_p2g_boxed(const mpm_grid *g, const mpm_particles *p, double gravity, do
         return;
     }
     const int nt = threads;
-    const int size = bbox != NULL ? mpm_band_blocks(bbox, MPM_BLOCKS * nt) : 0;
+    const int size = mpm_p2g_bands(p, nt, bbox);
     if (size > 0) {
         /* Two colours: the even bands scatter into g_node side by side, then the odd ones;
          * no private grid is cleared or summed. Sorted by cell, the bands stack in rows, and
