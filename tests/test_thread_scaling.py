@@ -1,0 +1,50 @@
+"""benchmarks/thread_scaling.py: arguments, and one tiny interleaved run end to end (fast).
+
+No timing is asserted: the rates are whatever the machine gives; the test checks that every
+round is measured for each of the three set-ups and that the ratios are the rates' ratios.
+"""
+import importlib.util
+import os
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+_spec = importlib.util.spec_from_file_location(
+    "thread_scaling", os.path.join(ROOT, "benchmarks", "thread_scaling.py"))
+ts = importlib.util.module_from_spec(_spec)
+sys.modules["thread_scaling"] = ts
+_spec.loader.exec_module(ts)
+
+
+@pytest.mark.parametrize("argv", [["--sizes", "1e5,abc"], ["--rounds", "0"],
+                                  ["--sizes", "10"], ["--steps", "0"]])
+def test_bad_arguments_exit_2_naming_the_option(argv, capsys):
+    assert ts.main(argv) == 2
+    assert "--" in capsys.readouterr().err
+
+
+def test_a_tiny_run_measures_every_round_and_writes_the_table(tmp_path):
+    out = tmp_path / "scaling.md"
+    assert ts.main(["--sizes", "2e3", "--rounds", "2", "--steps", "5", "--out", str(out)]) == 0
+    text = out.read_text()
+    rows = [line for line in text.splitlines() if line.startswith("| 2e+03 |")]
+    assert len(rows) == 1
+    cells = [c.strip() for c in rows[0].strip("|").split("|")]
+    assert int(cells[3]) == 2                       # rounds
+    one, two, pair = (float(c) for c in cells[4:7])
+    assert min(one, two, pair) > 0
+    assert "- 2e+03: " in text and text.count("/") >= 4
+
+
+def test_ratios_are_per_round_then_the_median():
+    r = {"size": 1e5, "particles": 100, "steps": 5, "rounds": 3,
+         "one": [10.0, 10.0, 20.0], "two": [15.0, 18.0, 30.0], "pair": [20.0, 19.0, 40.0]}
+    speedup = [t / o for t, o in zip(r["two"], r["one"])]
+    r["median"] = {"one": 10.0, "two": 18.0, "pair": 20.0, "speedup": sorted(speedup)[1],
+                   "ceiling": 2.0}
+    r["best"] = {"one": 20.0, "two": 30.0, "pair": 40.0, "speedup": max(speedup), "ceiling": 2.0}
+    text = ts.markdown([r], {"date": "d", "start": "s", "end": "e", "machine": "m",
+                             "load_before": "0", "load_after": "0", "commit": "c",
+                             "command": "x"})
+    assert "| 1.50 (1.80) | 2.00 (2.00) |" in text
