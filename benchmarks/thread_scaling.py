@@ -16,6 +16,9 @@ starts from the saved state (restoring it is not timed). Per round this gives
 
 Medians over the rounds (and the best round) are printed and written as markdown (default
 ``benchmarks/results/thread_scaling_<date>_<HHMM>.md``).
+
+Not with ``OMP_WAIT_POLICY=active``: the waiting processes' threads would then spin on while
+the others are timed (tried: every rate fell by a third or more).
 """
 from __future__ import annotations
 

@@ -107,9 +107,6 @@ static void clear_box(const mpm_grid *g, double *gn, mpm_box b)
         memset(gn + ((ptrdiff_t)j * g->nx + b.i0) * G_NF, 0, (size_t)(b.i1 - b.i0) * G_NF * sizeof(double));
 }
 
-/* The finest bands, of 1, 2, 4 or 8 consecutive blocks, that stack in two colours: every
- * band of a colour (band index % 2) lies in rows above the last one of that colour, so the
- * bands of one colour share no node. 0 when no band size does (few particles, unsorted). */
 /* The two colours pay for large tiles only. With small ones the private grids are small
  * too, and each thread keeps its tile's particles and grid in its own cache from one step
  * to the next (two threads, the bench column, alternating runs: at 5,000 particles a tile
@@ -117,6 +114,9 @@ static void clear_box(const mpm_grid *g, double *gn, mpm_box b)
  * about 2 MB of state, a core's L2 cache here. */
 #define COLOUR_MIN_TILE 16384
 
+/* The finest bands, of 1, 2, 4 or 8 consecutive blocks, that stack in two colours: every
+ * band of a colour (band index % 2) lies in rows above the last one of that colour, so the
+ * bands of one colour share no node. 0 when no band size does (few particles, unsorted). */
 static int band_blocks(const mpm_box *bbox, int n_blocks)
 {
     for (int size = 1; size <= MPM_BLOCKS / 2; size *= 2) {
