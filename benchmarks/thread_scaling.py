@@ -11,8 +11,9 @@ turn, A alone, B alone, and C and D side by side (started together); every timed
 starts from the saved state (restoring it is not timed). Per round this gives
 
 - ``2t / 1t``: B's rate over A's, the speed-up of our two threads;
-- ``pair / 1t``: C's plus D's rate over A's, what two independent one-thread jobs get from
-  the two cores: the machine's own ceiling for two threads (memory, caches, the host).
+- ``pair / 1t``: C's and D's work over the time until both are done, over A's rate: what two
+  independent one-thread jobs get from the two cores, the machine's own ceiling for two
+  threads (memory, caches, the host).
 
 Medians over the rounds (and the best round) are printed and written as markdown (default
 ``benchmarks/results/thread_scaling_<date>_<HHMM>.md``).
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import math
 import os
 import statistics
 import subprocess
@@ -50,7 +52,7 @@ def serve(size: float, threads: int, steps: int, state: str) -> None:
             getattr(sim.particles, name)[...] = saved[name]
         t0 = time.perf_counter()
         sim.advance(steps)
-        print(sim.particles.n * steps / (time.perf_counter() - t0), flush=True)
+        print(time.perf_counter() - t0, flush=True)
 
 
 def warm_state(size: float, path: str) -> int:
@@ -63,12 +65,15 @@ def warm_state(size: float, path: str) -> int:
     return sim.particles.n
 
 
-def _server(size, threads, steps, state):
+def _server(size, threads, steps, state, servers):
+    """Start a timing server (appended to ``servers`` at once, so that it is stopped even
+    if it fails to start)."""
     env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
     proc = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--serve", str(size),
                              str(threads), str(steps), state], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, text=True, env=env, cwd=REPO)
-    proc.stdout.readline()
+    servers.append(proc)
+    _answer(proc)
     return proc
 
 
@@ -77,8 +82,23 @@ def _start(proc):
     proc.stdin.flush()
 
 
-def _rate(proc) -> float:
-    return float(proc.stdout.readline()) / 1e6
+def _answer(proc) -> float:
+    line = proc.stdout.readline()
+    if not line:
+        raise RuntimeError(f"a timing server ended (exit status {proc.wait()}); "
+                           "its error is printed above")
+    return float(line)
+
+
+def summarize(one, two, pair) -> dict:
+    """Per-round ratios, then medians and the best round."""
+    speedup = [t / o for t, o in zip(two, one)]
+    ceiling = [p / o for p, o in zip(pair, one)]
+    return {"median": {"one": statistics.median(one), "two": statistics.median(two),
+                       "pair": statistics.median(pair), "speedup": statistics.median(speedup),
+                       "ceiling": statistics.median(ceiling)},
+            "best": {"one": max(one), "two": max(two), "pair": max(pair),
+                     "speedup": max(speedup), "ceiling": max(ceiling)}}
 
 
 def measure(size: float, rounds: int, steps: int | None = None) -> dict:
@@ -88,26 +108,22 @@ def measure(size: float, rounds: int, steps: int | None = None) -> dict:
         n = warm_state(size, state)
         if steps is None:
             steps = max(50, int(1e7 / n))       # 0.7 s per call on one thread, >= a sort cadence
-        a, b, c, d = (_server(size, t, steps, state) for t in (1, 2, 1, 1))
-        one, two, pair = [], [], []
+        work = n * steps / 1e6              # M particle-steps per timed call
+        servers, one, two, pair = [], [], [], []
         try:
+            a, b, c, d = (_server(size, t, steps, state, servers) for t in (1, 2, 1, 1))
             for _ in range(rounds):
-                _start(a); one.append(_rate(a))
-                _start(b); two.append(_rate(b))
-                _start(c); _start(d); pair.append(_rate(c) + _rate(d))
+                _start(a); one.append(work / _answer(a))
+                _start(b); two.append(work / _answer(b))
+                # both calls' work over the time until the slower one ends (while only one
+                # runs, the other's finished share must not count as parallel)
+                _start(c); _start(d); pair.append(2 * work / max(_answer(c), _answer(d)))
         finally:
-            for p in (a, b, c, d):
+            for p in servers:
                 p.stdin.close()
                 p.wait()
-    speedup = [t / o for t, o in zip(two, one)]
-    ceiling = [p / o for p, o in zip(pair, one)]
     return {"size": size, "particles": n, "steps": steps, "rounds": rounds,
-            "one": one, "two": two, "pair": pair,
-            "median": {"one": statistics.median(one), "two": statistics.median(two),
-                       "pair": statistics.median(pair), "speedup": statistics.median(speedup),
-                       "ceiling": statistics.median(ceiling)},
-            "best": {"one": max(one), "two": max(two), "pair": max(pair),
-                     "speedup": max(speedup), "ceiling": max(ceiling)}}
+            "one": one, "two": two, "pair": pair, **summarize(one, two, pair)}
 
 
 def markdown(results: list[dict], meta: dict) -> str:
@@ -138,7 +154,11 @@ def markdown(results: list[dict], meta: dict) -> str:
 def _commit() -> str:
     out = subprocess.run(["git", "log", "-1", "--format=%h %s"], cwd=REPO, capture_output=True,
                          text=True)
-    return out.stdout.strip()[:100] if out.returncode == 0 else "unknown"
+    if out.returncode != 0:
+        return "unknown"
+    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO,
+                           capture_output=True, text=True).stdout.strip()
+    return out.stdout.strip()[:100] + (" (with uncommitted changes)" if dirty else "")
 
 
 def main(argv=None) -> int:
@@ -159,7 +179,8 @@ def main(argv=None) -> int:
     except ValueError:
         print(f"--sizes must be numbers separated by commas, got {args.sizes!r}", file=sys.stderr)
         return 2
-    if args.rounds < 1 or any(s < 100 for s in sizes) or (args.steps is not None and args.steps < 1):
+    if args.rounds < 1 or not all(math.isfinite(s) and s >= 100 for s in sizes) \
+            or (args.steps is not None and args.steps < 1):
         print("--rounds and --steps must be >= 1 and every size >= 100", file=sys.stderr)
         return 2
     now = datetime.datetime.now(datetime.timezone.utc)

@@ -164,7 +164,13 @@ def _main_mask(p_x, spacing, link, weights):
     n = p_x.shape[0]
     if n == 1:
         return np.ones(1, dtype=bool)
-    labels, n_comp = _core.cloud_components(p_x, link * spacing)
+    r = link * spacing
+    if not (np.isfinite(r) and r > 0):
+        raise ValueError(f"link * spacing must be a positive finite distance, got {r!r}")
+    try:
+        labels, n_comp = _core.cloud_components(p_x, r)
+    except OverflowError:           # wider than 1e9 link distances: no cell grid for it
+        return _main_mask_scipy(p_x, spacing, link, weights)
     size = np.bincount(labels, weights=weights, minlength=n_comp)
     return labels == np.argmax(size)
 

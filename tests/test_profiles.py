@@ -196,6 +196,28 @@ def test_cloud_components_link_at_exactly_the_distance_and_order_by_lowest_index
     assert np.array_equal(P._main_mask(x, 1.0, 1.0, None), P._main_mask_scipy(x, 1.0, 1.0, None))
 
 
+@pytest.mark.parametrize("spacing", [0.007, 0.01, 1 / 3])
+def test_cloud_components_link_lattice_neighbours_at_exactly_the_spacing(spacing):
+    """Half-filled lattices linked at r = the spacing: neighbours lie at r to round-off, on
+    either side of it, so a cell grid of side exactly r can bin them two cells apart."""
+    from mpm import _core
+    rng = np.random.default_rng(7)
+    ij = np.argwhere(rng.random((40, 40)) < 0.5)
+    x = (ij + 0.5) * spacing + 0.123
+    for trial in range(20):
+        x = x[rng.permutation(len(x))]
+        labels, n = _core.cloud_components(x, spacing)
+        n_ref, ref = _scipy_labels(x, spacing)
+        assert (n, labels.tolist()) == (n_ref, ref.tolist())
+    a = np.nextafter(1.0, 0.0)          # 2 - a == 1 exactly: all three are linked
+    assert _core.cloud_components(np.array([[0.0, 0.0], [a, 0.0], [2.0, 0.0]]), 1.0)[1] == 1
+
+
+def test_main_mask_of_a_cloud_too_wide_for_cells_falls_back_to_the_kd_tree():
+    x = np.array([[0.0, 0.0], [1.0, 0.0], [1e12, 0.0]])
+    assert P.main_mass(x, 1.0).tolist() == [True, True, False]
+
+
 def test_cloud_components_refuse_bad_input():
     from mpm import _core
     with pytest.raises(ValueError, match="non-finite"):
@@ -204,7 +226,9 @@ def test_cloud_components_refuse_bad_input():
         _core.cloud_components(np.zeros((2, 2)), 0.0)
     with pytest.raises(ValueError, match=r"\(n, 2\)"):
         _core.cloud_components(np.zeros((2, 3)), 1.0)
-    with pytest.raises(ValueError, match="1e9"):
+    with pytest.raises(ValueError, match=r"\(n, 2\)"):
+        _core.cloud_components(np.zeros(4), 1.0)
+    with pytest.raises(OverflowError, match="1e9"):
         _core.cloud_components(np.array([[0.0, 0.0], [1e12, 0.0]]), 1.0)
 
 

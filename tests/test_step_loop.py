@@ -1,7 +1,8 @@
 """The optimised step loop (mpm/src/step.c) against the plain kernels.
 
-``_core.advance`` works only on the active box of the grid, gives each thread a boxed
-private grid, and sorts the particles by cell every ``sort_every`` steps. None of that may
+``_core.advance`` works only on the active box of the grid, scatters on several threads in
+two colours of bands or into boxed private grids, and sorts the particles by cell every
+``sort_every`` steps. None of that may
 change the physics: a run must equal, to round-off, the same steps composed from the
 whole-grid kernels ``p2g``, ``grid_update`` and ``g2p`` (each already checked against its
 numpy twin in test_kernels.py). Round-off, not bit-for-bit, because sorting changes the
@@ -139,7 +140,8 @@ def test_two_threads_scatter_in_two_colours_when_sorted_and_in_private_grids_whe
     assert sim.particles.n == 56000
     _reorder(sim, _cell_order(sim))
     # bands of one block (1,750 particles, 4.4 rows of 400) keep the bands next to them apart
-    # (a band must span two rows: the quadratic stencil reaches three node rows)
+    # (the band between two of a colour must span two to three rows: the quadratic stencil
+    # reaches three node rows)
     assert _core.band_blocks(sim.particles.as_tuple(), sim.settings) == 1
     _reorder(sim, np.random.default_rng(0).permutation(sim.particles.n))
     assert _core.band_blocks(sim.particles.as_tuple(), sim.settings) == 0
@@ -161,15 +163,39 @@ def test_two_colour_scatter_on_two_threads_agrees_with_one_thread_and_repeats_ex
         assert np.array_equal(getattr(two.particles, name), getattr(again.particles, name))
 
 
-def test_unsorted_on_two_threads_the_private_grids_agree_with_one_thread():
-    perm = np.random.default_rng(1).permutation(560)
-    one, two = (_simulation({}, threads=t, sort_every=0) for t in (1, 2))
+def test_large_tiles_unsorted_on_two_threads_fall_back_to_private_grids_and_agree():
+    perm = np.random.default_rng(1).permutation(56000)
+    one, two = (_simulation({"domain": {"cell_size": 0.001}}, threads=t, sort_every=0)
+                for t in (1, 2))
     for sim in (one, two):
-        assert sim.particles.n == len(perm)
         _reorder(sim, perm)
-    one.advance(STEPS)
-    two.advance(STEPS)
+    assert _core.band_blocks(two.particles.as_tuple(), two.settings) == 0
+    one.advance(10)
+    two.advance(10)
     _assert_same_state(two.particles, one.particles, rtol=1e-11)
+
+
+def _rows_of_blocks(rows):
+    """Two threads' 32,768 particles, block b (1,024 particles) all in cell row rows[b] of
+    the wide column's grid, spread along x: the band boxes are set by the rows alone."""
+    sim = _wide_simulation(threads=2)
+    g = sim.grid
+    x = np.empty((32768, 2))
+    x[:, 0] = 0.2 + (np.arange(32768) % 1024) * 0.25 * g.h
+    x[:, 1] = g.oy + (np.repeat(rows, 1024) + 0.5) * g.h + 0.05
+    return (x, *(a[:32768] for a in sim.particles.as_tuple()[1:])), sim.settings
+
+
+@pytest.mark.parametrize("rows, size", [
+    # quadratic: a particle at the middle of cell row r reaches node rows r .. r + 2
+    ([3 * b // 2 + 2 for b in range(32)], 1),   # a colour's blocks 3 rows apart: just clear
+    ([b + 2 for b in range(32)], 2),             # 2 apart: clash; bands of two: 4 apart
+    ([b // 2 + 2 for b in range(32)], 4),        # two blocks a row: bands of four
+    ([2] * 32, 0),                               # all in one row: no size keeps them apart
+])
+def test_band_size_is_the_finest_whose_colours_keep_their_node_rows_apart(rows, size):
+    particles, settings = _rows_of_blocks(np.asarray(rows))
+    assert _core.band_blocks(particles, settings) == size
 
 
 def test_the_same_run_twice_on_two_threads_is_identical():

@@ -17,7 +17,7 @@ sys.modules["thread_scaling"] = ts
 _spec.loader.exec_module(ts)
 
 
-@pytest.mark.parametrize("argv", [["--sizes", "1e5,abc"], ["--rounds", "0"],
+@pytest.mark.parametrize("argv", [["--sizes", "1e5,abc"], ["--rounds", "0"], ["--sizes", "nan"],
                                   ["--sizes", "10"], ["--steps", "0"]])
 def test_bad_arguments_exit_2_naming_the_option(argv, capsys):
     assert ts.main(argv) == 2
@@ -38,12 +38,14 @@ def test_a_tiny_run_measures_every_round_and_writes_the_table(tmp_path):
 
 
 def test_ratios_are_per_round_then_the_median():
-    r = {"size": 1e5, "particles": 100, "steps": 5, "rounds": 3,
-         "one": [10.0, 10.0, 20.0], "two": [15.0, 18.0, 30.0], "pair": [20.0, 19.0, 40.0]}
-    speedup = [t / o for t, o in zip(r["two"], r["one"])]
-    r["median"] = {"one": 10.0, "two": 18.0, "pair": 20.0, "speedup": sorted(speedup)[1],
-                   "ceiling": 2.0}
-    r["best"] = {"one": 20.0, "two": 30.0, "pair": 40.0, "speedup": max(speedup), "ceiling": 2.0}
+    got = ts.summarize(one=[10.0, 10.0, 20.0], two=[15.0, 18.0, 30.0], pair=[20.0, 19.0, 40.0])
+    # per round 1.5, 1.8, 1.5 (not 18 / 10 = 1.8, the ratio of the medians)
+    assert got["median"]["speedup"] == pytest.approx(1.5)
+    assert got["best"]["speedup"] == pytest.approx(1.8)
+    assert got["median"]["ceiling"] == pytest.approx(2.0)
+    assert got["median"]["two"] == 18.0 and got["best"]["pair"] == 40.0
+    r = {"size": 1e5, "particles": 100, "steps": 5, "rounds": 3, "one": [10.0, 10.0, 20.0],
+         "two": [15.0, 18.0, 30.0], "pair": [20.0, 19.0, 40.0], **got}
     text = ts.markdown([r], {"date": "d", "start": "s", "end": "e", "machine": "m",
                              "load_before": "0", "load_after": "0", "commit": "c",
                              "command": "x"})

@@ -296,7 +296,8 @@ static PyObject *py_pressure_average(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
-/* cloud_components(p_x (n, 2) float64, r) -> (labels (n,) intp, n_components) */
+/* cloud_components(p_x (n, 2) float64, r) -> (labels (n,) intp, n_components); ValueError
+ * for bad input, OverflowError for a cloud wider than 1e9 link distances */
 static PyObject *py_cloud_components(PyObject *self, PyObject *args)
 {
     PyObject *x_obj;
@@ -306,10 +307,10 @@ static PyObject *py_cloud_components(PyObject *self, PyObject *args)
         PyErr_SetString(PyExc_ValueError, "r must be a positive finite distance");
         return NULL;
     }
-    PyArrayObject *xa = (PyArrayObject *)PyArray_FROMANY(x_obj, NPY_DOUBLE, 2, 2,
+    PyArrayObject *xa = (PyArrayObject *)PyArray_FROMANY(x_obj, NPY_DOUBLE, 0, 0,
                                                          NPY_ARRAY_IN_ARRAY);
     if (xa == NULL) return NULL;
-    if (PyArray_DIM(xa, 1) != 2) {
+    if (PyArray_NDIM(xa) != 2 || PyArray_DIM(xa, 1) != 2) {
         Py_DECREF(xa);
         PyErr_SetString(PyExc_ValueError, "p_x must be an (n, 2) array");
         return NULL;
@@ -330,9 +331,10 @@ static PyObject *py_cloud_components(PyObject *self, PyObject *args)
     if (status != 0) {
         Py_DECREF(labels);
         if (status == STATUS_NO_MEMORY) return PyErr_NoMemory();
-        PyErr_SetString(PyExc_ValueError, status == STATUS_NONFINITE
-                        ? "p_x holds a non-finite position"
-                        : "the cloud spans more than 1e9 link distances");
+        if (status == STATUS_NONFINITE)
+            PyErr_SetString(PyExc_ValueError, "p_x holds a non-finite position");
+        else
+            PyErr_SetString(PyExc_OverflowError, "the cloud spans more than 1e9 link distances");
         return NULL;
     }
     return Py_BuildValue("Nn", labels, (Py_ssize_t)count);

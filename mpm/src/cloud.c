@@ -6,7 +6,7 @@
  * output; a KD-tree, a sparse graph and scipy's connected_components took 1.3 ms per
  * output at 1,120 particles, a tenth of the seed case's wall time.
  *
- * The points are binned in square cells of side r (sorted by cell), each point is tested
+ * The points are binned in square cells of side just above r (sorted by cell), each point is tested
  * against the points of the cells next to its own, and linked points are merged in a
  * union-find whose root is the lowest index. The labels then number
  * the components in the order of their lowest index, as connected_components numbers them,
@@ -48,8 +48,13 @@ int mpm_cloud_components(const double *x, ptrdiff_t n, double r, ptrdiff_t *labe
         x0 = x[2 * i] < x0 ? x[2 * i] : x0; x1 = x[2 * i] > x1 ? x[2 * i] : x1;
         y0 = x[2 * i + 1] < y0 ? x[2 * i + 1] : y0; y1 = x[2 * i + 1] > y1 ? x[2 * i + 1] : y1;
     }
+    /* Cells a little wider than r: two points at most r apart must fall in cells at most
+     * one apart, and floor((x - x0) / side) is off by up to about 2e-16 of the cell count
+     * (below 1e9, so 2e-7 of a cell); at side = r exactly, points r apart (lattice
+     * neighbours) could land two cells apart and never be compared. */
+    const double side = r * (1.0 + 1e-6);
     /* cell keys must fit a long long with a margin of one cell each way */
-    const double wide = (x1 - x0) / r + 3.0, tall = (y1 - y0) / r + 3.0;
+    const double wide = (x1 - x0) / side + 3.0, tall = (y1 - y0) / side + 3.0;
     if (!(wide < 1e9 && tall < 1e9)) return CLOUD_TOO_SPREAD;
     const long long nx = (long long)wide;
     keyed *s = malloc(sizeof(keyed) * (size_t)n);
@@ -59,8 +64,8 @@ int mpm_cloud_components(const double *x, ptrdiff_t n, double r, ptrdiff_t *labe
         return STATUS_NO_MEMORY;
     }
     for (ptrdiff_t i = 0; i < n; i++) {
-        const long long cx = (long long)floor((x[2 * i] - x0) / r) + 1;
-        const long long cy = (long long)floor((x[2 * i + 1] - y0) / r) + 1;
+        const long long cx = (long long)floor((x[2 * i] - x0) / side) + 1;
+        const long long cy = (long long)floor((x[2 * i + 1] - y0) / side) + 1;
         s[i].key = cy * nx + cx;
         s[i].i = i;
         parent[i] = i;

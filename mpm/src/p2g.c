@@ -12,8 +12,10 @@
  *
  * Race-free in parallel, without atomics. The particles are cut in bands of consecutive
  * blocks (mpm.h). With the particles sorted by cell the bands are stacked in rows, and when
- * the boxes of every other band are apart (bands at least two cell rows thick) the even
- * bands scatter into the grid at once, then the odd ones: two colours, no private grid.
+ * the node rows of every other band are apart (the band between two of a colour two to
+ * three cell rows thick, as the quadratic stencil reaches three node rows; the bands' boxes
+ * decide) the even bands scatter into the grid at once, then the odd ones: two colours, no
+ * private grid.
  * Otherwise (few particles, or unsorted) thread t scatters its tile into a private copy of
  * the grid (thread 0 into g_node itself, the others into g_work), and the copies are summed
  * over their boxes only.
@@ -154,7 +156,7 @@ void mpm_p2g_boxed(const mpm_grid *g, const mpm_particles *p, double gravity, do
     if (size > 0) {
         /* Two colours: the even bands scatter into g_node side by side, then the odd ones;
          * no private grid is cleared or summed. Sorted by cell, the bands stack in rows, and
-         * a band two rows of cells thick keeps its neighbours apart. The bands of a colour
+         * a band two or three rows of cells thick keeps its neighbours apart. The bands of a colour
          * are dealt out as threads come free (thin bands, so that a slower thread keeps
          * the other waiting for one band at most); where two bands share a node the even
          * one adds first, whoever scatters them. */
