@@ -159,7 +159,8 @@ def _main_mask(p_x, spacing, link, weights):
     The components come from ``mpm._core.cloud_components`` (points linked at distances
     <= ``link * spacing``, numbered in the order of their lowest index); they equal the
     graph of ``cKDTree.query_pairs`` put through scipy's ``connected_components``
-    (``_main_mask_scipy``, kept as its twin for the tests) at a tenth of the cost.
+    (``_main_mask_scipy``, kept as its twin for the tests) at a fifth of the cost or less
+    (1,120 points: 0.18 ms against 0.7-1.4 ms).
     """
     n = p_x.shape[0]
     if n == 1:

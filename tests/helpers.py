@@ -1,6 +1,9 @@
 """Small builders shared by the MPM tests."""
 from __future__ import annotations
 
+import importlib.util
+import os
+import sys
 
 import numpy as np
 
@@ -25,3 +28,14 @@ def simulation(particles, *, shape="quadratic", geometry="plane", h=0.01, length
     material = material or Material()
     dt = dt or 0.4 * h / material.p_wave_speed
     return Simulation(grid, particles, material, dt=dt, **kw)
+
+
+def load_benchmark(name: str):
+    """The script benchmarks/<name>.py as a module (the benchmarks are not a package)."""
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                        "benchmarks", f"{name}.py")
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module

@@ -1,16 +1,12 @@
 """benchmarks/compare_peers.py without the peers: arguments, the plan, the table (fast)."""
-import importlib.util
 import os
 import sys
 
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-_spec = importlib.util.spec_from_file_location(
-    "compare_peers", os.path.join(ROOT, "benchmarks", "compare_peers.py"))
-cp = importlib.util.module_from_spec(_spec)
-sys.modules["compare_peers"] = cp
-_spec.loader.exec_module(cp)
+from helpers import load_benchmark
+
+cp = load_benchmark("compare_peers")
 
 
 @pytest.fixture

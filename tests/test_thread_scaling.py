@@ -3,18 +3,12 @@
 No timing is asserted: the rates are whatever the machine gives; the test checks that every
 round is measured for each of the three set-ups and that the ratios are the rates' ratios.
 """
-import importlib.util
-import os
-import sys
 
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-_spec = importlib.util.spec_from_file_location(
-    "thread_scaling", os.path.join(ROOT, "benchmarks", "thread_scaling.py"))
-ts = importlib.util.module_from_spec(_spec)
-sys.modules["thread_scaling"] = ts
-_spec.loader.exec_module(ts)
+from helpers import load_benchmark
+
+ts = load_benchmark("thread_scaling")
 
 
 @pytest.mark.parametrize("argv", [["--sizes", "1e5,abc"], ["--rounds", "0"], ["--sizes", "nan"],
