@@ -172,6 +172,11 @@ def _main_mask(p_x, spacing, link, weights):
         labels, n_comp = _core.cloud_components(p_x, r)
     except OverflowError:           # wider than 1e9 link distances: no cell grid for it
         return _main_mask_scipy(p_x, spacing, link, weights)
+    return _largest(labels, n_comp, weights)
+
+
+def _largest(labels, n_comp, weights):
+    """Mask of the heaviest (or most numerous) component; ties: the lowest label."""
     size = np.bincount(labels, weights=weights, minlength=n_comp)
     return labels == np.argmax(size)
 
@@ -184,8 +189,7 @@ def _main_mask_scipy(p_x, spacing, link, weights):
     pairs = cKDTree(p_x).query_pairs(link * spacing, output_type="ndarray")
     graph = csr_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     n_comp, labels = connected_components(graph, directed=False)
-    size = np.bincount(labels, weights=weights, minlength=n_comp)
-    return labels == np.argmax(size)
+    return _largest(labels, n_comp, weights)
 
 
 def main_mass(p_x, spacing, *, link=DEFAULT_LINK, mass=None):

@@ -278,13 +278,13 @@ static PyObject *py_pressure_average(PyObject *self, PyObject *args)
     if (threads > 256) threads = 256;
     double *c_work = PyMem_RawMalloc(sizeof(double) * P_WORK * (size_t)g.nx * (size_t)g.ny * (size_t)threads);
     if (c_work == NULL) return PyErr_NoMemory();
-    mpm_box tbox[256];
+    mpm_box tbox[256], bbox[256 * MPM_BLOCKS];
     ptrdiff_t bad = -1;
     int status;
     Py_BEGIN_ALLOW_THREADS
     status = mpm_check_inside(&g, &p, &bad);
     if (status == STATUS_OK) {
-        mpm_particle_boxes(&g, &p, threads, tbox, NULL);
+        mpm_particle_boxes(&g, &p, threads, tbox, bbox);
         mpm_pressure_average(&g, &m, &p, c_work, threads, tbox);
     }
     Py_END_ALLOW_THREADS

@@ -11,8 +11,6 @@ void mpm_particle_boxes(const mpm_grid *g, const mpm_particles *p, int threads, 
                         mpm_box *bbox)
 {
     const int nt = threads > 0 ? threads : 1;
-    mpm_box own[256 * MPM_BLOCKS];
-    mpm_box *bb = bbox != NULL ? bbox : own;
     #pragma omp parallel for schedule(static) num_threads(nt)
     for (int k = 0; k < MPM_BLOCKS * nt; k++) {
         double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
@@ -21,12 +19,9 @@ void mpm_particle_boxes(const mpm_grid *g, const mpm_particles *p, int threads, 
             x0 = x < x0 ? x : x0; x1 = x > x1 ? x : x1;
             y0 = y < y0 ? y : y0; y1 = y > y1 ? y : y1;
         }
-        bb[k] = support_box(g, x0, x1, y0, y1);
+        bbox[k] = support_box(g, x0, x1, y0, y1);
     }
-    for (int t = 0; t < nt; t++) {
-        tbox[t] = box_empty();
-        for (int k = t * MPM_BLOCKS; k < (t + 1) * MPM_BLOCKS; k++) tbox[t] = box_union(tbox[t], bb[k]);
-    }
+    for (int t = 0; t < nt; t++) tbox[t] = tile_box(bbox, t);
 }
 
 int mpm_check_inside(const mpm_grid *g, const mpm_particles *p, ptrdiff_t *bad)

@@ -217,10 +217,7 @@ int mpm_g2p_boxed(const mpm_grid *g, const mpm_material *mat, mpm_particles *p,
             }
         }
     }
-    for (int t = 0; t < nt; t++) {
-        tbox[t] = box_empty();
-        for (int b = t * MPM_BLOCKS; b < (t + 1) * MPM_BLOCKS; b++) tbox[t] = box_union(tbox[t], bbox[b]);
-    }
+    for (int t = 0; t < nt; t++) tbox[t] = tile_box(bbox, t);
     *bad = status == STATUS_OK ? -1 : first_bad;
     return status;
 }

@@ -114,6 +114,13 @@ static inline ptrdiff_t block_start(ptrdiff_t n, int b, int nt)
     const ptrdiff_t lo = tile_start(n, t, nt), len = tile_start(n, t + 1, nt) - lo;
     return lo + len * (b % MPM_BLOCKS) / MPM_BLOCKS;
 }
+/* the box of tile t: the union of its blocks' boxes */
+static inline mpm_box tile_box(const mpm_box *bbox, int t)
+{
+    mpm_box u = box_empty();
+    for (int b = t * MPM_BLOCKS; b < (t + 1) * MPM_BLOCKS; b++) u = box_union(u, bbox[b]);
+    return u;
+}
 
 /* shape.c: weights of every particle (tests and diagnostics; the hot loops inline shape.h) */
 void mpm_shape_weights(const mpm_grid *g, const double *p_x, ptrdiff_t n,
@@ -136,8 +143,8 @@ void mpm_p2g_boxed(const mpm_grid *g, const mpm_particles *p, double gravity, do
  * band size that keeps the bands of a colour apart) */
 int mpm_p2g_bands(const mpm_particles *p, int threads, const mpm_box *bbox);
 
-/* boxes.c: tbox[t] = the support box of thread t's tile (threads >= 1 entries) and, unless
- * bbox is NULL, bbox[b] that of block b (MPM_BLOCKS threads entries) */
+/* boxes.c: bbox[b] = the support box of block b (MPM_BLOCKS threads entries) and tbox[t]
+ * that of thread t's tile (threads >= 1 entries) */
 void mpm_particle_boxes(const mpm_grid *g, const mpm_particles *p, int threads, mpm_box *tbox,
                         mpm_box *bbox);
 /* boxes.c: STATUS_OK, or STATUS_LEFT_GRID / STATUS_NONFINITE and *bad for the first

@@ -101,12 +101,17 @@ static void scatter_range(const mpm_grid *g, const mpm_particles *p, double grav
     scatter_variants[mpm_variant(g)](g, p, gravity, gn, lo, hi);
 }
 
+/* zero the nodes of row j of box b in grid gn */
+static void clear_row(const mpm_grid *g, double *gn, mpm_box b, int j)
+{
+    if (b.i0 >= b.i1) return;
+    memset(gn + ((ptrdiff_t)j * g->nx + b.i0) * G_NF, 0, (size_t)(b.i1 - b.i0) * G_NF * sizeof(double));
+}
+
 /* zero the nodes of box b in grid gn */
 static void clear_box(const mpm_grid *g, double *gn, mpm_box b)
 {
-    if (b.i0 >= b.i1) return;
-    for (int j = b.j0; j < b.j1; j++)
-        memset(gn + ((ptrdiff_t)j * g->nx + b.i0) * G_NF, 0, (size_t)(b.i1 - b.i0) * G_NF * sizeof(double));
+    for (int j = b.j0; j < b.j1; j++) clear_row(g, gn, b, j);
 }
 
 /* The two colours pay for large tiles only. With small ones the private grids are small
@@ -164,11 +169,7 @@ void mpm_p2g_boxed(const mpm_grid *g, const mpm_particles *p, double gravity, do
         #pragma omp parallel num_threads(threads)
         {
             #pragma omp for schedule(static)
-            for (int j = clear.j0; j < clear.j1; j++) {
-                if (clear.i0 >= clear.i1) continue;
-                memset(g_node + ((ptrdiff_t)j * g->nx + clear.i0) * G_NF, 0,
-                       (size_t)(clear.i1 - clear.i0) * G_NF * sizeof(double));
-            }
+            for (int j = clear.j0; j < clear.j1; j++) clear_row(g, g_node, clear, j);
             for (int colour = 0; colour < 2; colour++) {
                 #pragma omp for schedule(dynamic, 1)
                 for (int q = 0; q < n_pairs; q++) {
