@@ -543,11 +543,46 @@ def cpdi_corners(p_x, p_F, s):
     return corners, g
 
 
-def cpdi_weights(p_x, p_F, s):
-    """Twin of ``_core.cpdi_weights``: node (n,16) flat indices, w (n,16) the shares
-    N_I(x_c) / 4 of S_Ip, dw (n,16,2) the shares N_I(x_c) g_c of grad S_Ip [1/m]; entry
-    4 c + 2 b + a is node (i_c + a, j_c + b) of corner c's cell (i_c, j_c)."""
-    corners, g = cpdi_corners(p_x, p_F, s)
+def cpdi_corner_factors_axisym(p_x, p_F, s):
+    """r-z: each corner's factor wc (n,4) of the r-weighted weight and its gradient vector
+    G (n,4,2) [1/m], S_Ip = sum_c N_I(x_c) wc_c, grad S_Ip = sum_c N_I(x_c) G_c, written from
+    the volume integrals (1 / A r_p) int Q_c r dA and (1 / A r_p) int grad Q_c r dA over the
+    parallelogram, Q_c its bilinear corner function, by 2 x 2 Gauss points on the reference
+    square (exact: the integrands are at most quadratic in each reference coordinate), not
+    from shape.h's edge sums. A = 4 det [r1 r2], r = the radius of the point.
+
+    References
+    ----------
+    Nairn & Guilkey (2015), Int. J. Numer. Meth. Eng. 101:127 (axisymmetric GIMP and CPDI).
+    """
+    F = cpdi_domain_F(p_F[:, :4].reshape(-1, 2, 2), s["cpdi_aspect"])
+    jac = s["lp"] * F                                           # x = x_p + jac (xi, eta)
+    det = np.linalg.det(jac)
+    inv_t = np.linalg.inv(np.where((det > 0)[:, None, None], jac, np.eye(2))).transpose(0, 2, 1)
+    gp = np.array([-1.0, 1.0]) / np.sqrt(3.0)
+    n = len(p_x)
+    wc = np.zeros((n, 4))
+    G = np.zeros((n, 4, 2))
+    for xi in gp:
+        for eta in gp:                                          # Gauss weights 1 each
+            r = p_x[:, 0] + jac[:, 0, 0] * xi + jac[:, 0, 1] * eta
+            for c, (sx, sy) in enumerate(CPDI_SIGNS):
+                q = 0.25 * (1 + sx * xi) * (1 + sy * eta)
+                dq = np.array([0.25 * sx * (1 + sy * eta), 0.25 * sy * (1 + sx * xi)])
+                wc[:, c] += q * r
+                G[:, c] += np.einsum("pab,b->pa", inv_t, dq) * r[:, None]
+    # sum over the 4 Gauss points of f = (4 / A) int f dA: divide by 4 r_p
+    wc /= 4 * p_x[:, 0, None]
+    G /= 4 * p_x[:, 0, None, None]
+    G[det <= 0] = 0.0
+    G[det <= 0, :, 0] = -0.25 / p_x[det <= 0, 0, None]          # shape.h's 1 / A = 0
+    return wc, G
+
+
+def _cpdi_hats(p_x, p_F, s):
+    """Node (n,16) flat indices and hat values N_I(x_c) (n,16) of the corners' 2 x 2 cells;
+    entry 4 c + 2 b + a is node (i_c + a, j_c + b) of corner c's cell (i_c, j_c)."""
+    corners, _ = cpdi_corners(p_x, p_F, s)
     gx = (corners[..., 0] - s["ox"]) / s["h"]
     gy = (corners[..., 1] - s["oy"]) / s["h"]
     bx = np.clip(np.floor(gx), 0, s["nx"] - 2)
@@ -555,26 +590,42 @@ def cpdi_weights(p_x, p_F, s):
     fx, fy = gx - bx, gy - by
     n = len(p_x)
     node = np.empty((n, 16), dtype=np.intp)
-    w = np.empty((n, 16))
-    dw = np.empty((n, 16, 2))
+    hat = np.empty((n, 16))
     for c in range(4):
         for b in range(2):
             for a in range(2):
                 e = 4 * c + 2 * b + a
-                N = (fx[:, c] if a else 1 - fx[:, c]) * (fy[:, c] if b else 1 - fy[:, c])
+                hat[:, e] = (fx[:, c] if a else 1 - fx[:, c]) * (fy[:, c] if b else 1 - fy[:, c])
                 node[:, e] = (by[:, c].astype(np.intp) + b) * s["nx"] + bx[:, c].astype(np.intp) + a
-                w[:, e] = 0.25 * N
-                dw[:, e] = N[:, None] * g[:, c]
-    return node, w, dw
+    return node, hat
+
+
+def cpdi_weights(p_x, p_F, s):
+    """Twin of ``_core.cpdi_weights``: node (n,16) flat indices, w (n,16) the shares
+    N_I(x_c) wc_c of S_Ip (wc = 1/4 in plane strain; r-z: :func:`cpdi_corner_factors_axisym`),
+    dw (n,16,2) the shares N_I(x_c) g_c of grad S_Ip [1/m]; entry 4 c + 2 b + a is node
+    (i_c + a, j_c + b) of corner c's cell (i_c, j_c)."""
+    node, hat = _cpdi_hats(p_x, p_F, s)
+    if s["geometry"] == AXISYM:
+        wc, g = cpdi_corner_factors_axisym(p_x, p_F, s)
+    else:
+        _, g = cpdi_corners(p_x, p_F, s)
+        wc = np.full((len(p_x), 4), 0.25)
+    corner = np.arange(16) // 4
+    return node, hat * wc[:, corner], hat[..., None] * g[:, corner]
 
 
 def cpdi_p2g(particles, s):
-    """Twin of ``_core.p2g`` under CPDI1 (plane, FLIP): g_node (nx*ny, 5) = m S, m S v,
-    -V sigma . grad S - S m g e_y summed over the particles, node by node."""
+    """Twin of ``_core.p2g`` under CPDI1 (FLIP): g_node (nx*ny, 5) = m S, m S v,
+    -V sigma . grad S - S m g e_y summed over the particles, node by node; in r-z S and
+    grad S r-weighted and the radial force with the hoop term -V sigma_tt Sbar / r_p,
+    Sbar = 1/4 sum_c N_I(x_c) the plain average."""
     x, v, st, mass, vol0, J, C, F = particles[:8]
     idx, N, grad = cpdi_weights(x, F, s)
     vol = J * vol0
     fx = -vol[:, None] * (st[:, 0, None] * grad[..., 0] + st[:, 2, None] * grad[..., 1])
+    if s["geometry"] == AXISYM:
+        fx = fx - (vol * st[:, 3] / x[:, 0])[:, None] * 0.25 * _cpdi_hats(x, F, s)[1]
     fy = -vol[:, None] * (st[:, 2, None] * grad[..., 0] + st[:, 1, None] * grad[..., 1]) \
         - (mass * s["gravity"])[:, None] * N
     g = np.zeros((s["nx"] * s["ny"], 5))
@@ -585,23 +636,28 @@ def cpdi_p2g(particles, s):
 
 
 def cpdi_g2p(particles, g_node, s):
-    """Twin of ``_core.g2p`` under CPDI1 (plane, FLIP): the updated (x, v, stress, J, F),
-    with v_pic = sum S v_I, L = sum v_I (x) grad S and F <- (I + dt L) F."""
+    """Twin of ``_core.g2p`` under CPDI1 (FLIP): the updated (x, v, stress, J, F),
+    with v_pic = sum S v_I, L = sum v_I (x) grad S, F <- (I + dt L) F and, in r-z, the hoop
+    rate v_r / r_p from the plain average v_r = sum Sbar v_r,I (F_tt and J with it)."""
     x, v, st, mass, vol0, J, C, F = particles[:8]
     idx, N, grad = cpdi_weights(x, F, s)
     gv, gdv = g_node[idx][..., 1:3], g_node[idx][..., 3:5]
     vpic = np.einsum("pk,pkd->pd", N, gv)
     dv = np.einsum("pk,pkd->pd", N, gdv)
     L = np.einsum("pka,pkb->pab", gv, grad)
+    hoop = np.zeros(len(x))
+    if s["geometry"] == AXISYM:
+        hoop = np.einsum("pk,pk->p", 0.25 * _cpdi_hats(x, F, s)[1], gv[..., 0]) / x[:, 0]
     dt, flip = s["dt"], s["flip"]
     x_new = x + dt * vpic
     v_new = flip * (v + dv) + (1 - flip) * vpic
     det = np.linalg.det(np.eye(2) + dt * L)
-    J_new = J * det
+    J_new = J * det * (1 + dt * hoop)
     F_new = F.copy()
     F_new[:, :4] = ((np.eye(2) + dt * L) @ F[:, :4].reshape(-1, 2, 2)).reshape(-1, 4)
+    F_new[:, 4] = F[:, 4] * (1 + dt * hoop)
     rho = mass / (J_new * vol0)
-    return x_new, v_new, stress_update(st, L.reshape(-1, 4), np.zeros(len(x)), rho, s), J_new, F_new
+    return x_new, v_new, stress_update(st, L.reshape(-1, 4), hoop, rho, s), J_new, F_new
 
 
 def cpdi_step(particles, s, t=0.0):

@@ -230,8 +230,8 @@ class Solver:
     takes ``transfer = "flip"`` only. ``cpdi`` is CPDI1 (Sadeghirad, Brannon & Burghardt
     2011): each particle the parallelogram x_p + F [-l_p, l_p]^2 carried by its deformation
     gradient, the weights the average of the linear hats from its four corners, USL with the
-    linear spline's modified update; plane strain, ``transfer = "flip"`` and a model other
-    than ``nonlocal`` only. ``cpdi_max_aspect`` (default :data:`CPDI_MAX_ASPECT`, >= 1, or
+    linear spline's modified update (in r-z with the r-weighted averages over the domain's
+    ring); ``transfer = "flip"`` and a model other than ``nonlocal`` only. ``cpdi_max_aspect`` (default :data:`CPDI_MAX_ASPECT`, >= 1, or
     ``inf`` for unbounded CPDI1) bounds the aspect ratio of each CPDI domain: past it the
     domain keeps its area, rotation and principal axes and its stretches are capped (a
     particle's own ``p_F`` is untouched); without it the domains of the tall collapse
@@ -461,11 +461,7 @@ class Case:
     def validate(self) -> "Case":
         for name in SECTIONS:
             getattr(self, name).validate()
-        if self.solver.shape == "cpdi":   # CPDI1 is built for plane strain and local models
-            if self.column.geometry != "plane":
-                raise CaseError("column.geometry", "shape = \"cpdi\" is built for geometry = "
-                                "\"plane\" only (its r-z form is not); use \"gimp\" or "
-                                "\"quadratic\" in r-z")
+        if self.solver.shape == "cpdi":   # CPDI1 is built for local models (plane and r-z)
             if self.material.model == "nonlocal":
                 raise CaseError("material.model", "\"nonlocal\" is not built for shape = \"cpdi\" "
                                 "(its fluidity has no CPDI projection); use mu_i, drucker_prager or elastic")

@@ -90,11 +90,9 @@ class Simulation:
             raise ValueError(f"transfer must be one of {', '.join(TRANSFER_CODES)} (got {transfer!r})")
         if grid.shape == "gimp" and transfer == "apic":
             raise ValueError("transfer: apic is not built for shape \"gimp\"; use \"flip\"")
-        if grid.shape == "cpdi" and (transfer != "flip" or grid.geometry != "plane"
-                                     or material.model == "nonlocal"):
-            raise ValueError("shape: \"cpdi\" is built for geometry \"plane\", transfer \"flip\" "
-                             "and a local model only (got "
-                             f"{grid.geometry!r}, {transfer!r}, {material.model!r})")
+        if grid.shape == "cpdi" and (transfer != "flip" or material.model == "nonlocal"):
+            raise ValueError("shape: \"cpdi\" is built for transfer \"flip\" and a local model "
+                             f"only (got {transfer!r}, {material.model!r})")
         if pressure not in PRESSURE_CODES:
             raise ValueError(f"pressure must be one of {', '.join(PRESSURE_CODES)} (got {pressure!r})")
         if step_order not in ORDER_CODES:

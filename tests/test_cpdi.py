@@ -3,7 +3,7 @@ domain x_p + F [-l, l]^2 carried by the tracked deformation gradient, S_Ip = 1/4
 N_I(x_c) over its corners. The weights against closed forms and their numpy twin at random
 F, P2G and G2P against their twins, and the solver with them: free fall, translation across
 cells, conservation, the elastic bar's period, domains that leave the grid or invert, and
-the refused forms (r-z, APIC, nonlocal).
+the refused forms (APIC, nonlocal). The r-z form: tests/test_cpdi_axisym.py.
 """
 import math
 
@@ -450,12 +450,10 @@ def test_settling_soft_column_stress_noise_against_the_other_shapes():
 # ---- the case file, and the refused forms -----------------------------------------------
 
 def test_refused_forms():
-    """r-z, APIC and the nonlocal model are not built for CPDI: each refused naming its
+    """APIC and the nonlocal model are not built for CPDI: each refused naming its
     field, by the case (CaseError) and by the Simulation and the C extension (ValueError);
     so is a domain bound below 1 or not a number (inf, unbounded CPDI1, is allowed), or one
     given with another shape."""
-    with pytest.raises(CaseError, match="column.geometry"):
-        case_from_dict({"solver": {"shape": "cpdi"}, "column": {"geometry": "axisym"}})
     with pytest.raises(CaseError, match="solver.transfer"):
         case_from_dict({"solver": {"shape": "cpdi", "transfer": "apic"}})
     with pytest.raises(CaseError, match="material.model"):
@@ -463,13 +461,10 @@ def test_refused_forms():
     p = block(0.1, 0.05, 0.02, 0.02, 2 * LP, 1500.0)
     with pytest.raises(ValueError, match="transfer"):
         Simulation(_grid(), p, Material(), dt=1e-5, transfer="apic")
-    axi = make_grid("cpdi", "axisym", H, 0.3, 0.2, half_width=LP)
-    with pytest.raises(ValueError, match="geometry"):
-        Simulation(axi, p, Material(), dt=1e-5)
     with pytest.raises(ValueError, match="half_width"):
         make_grid("cpdi", "plane", H, 0.3, 0.2)
-    with pytest.raises(ValueError, match="geometry plane"):
-        _core.cpdi_weights(p.x, p.F, {**axi.settings(), "transfer": _core.TRANSFER_FLIP})
+    with pytest.raises(ValueError, match="transfer flip"):
+        _core.cpdi_weights(p.x, p.F, {**_grid().settings(), "transfer": _core.TRANSFER_APIC})
     with pytest.raises(ValueError, match="lp"):
         _core.cpdi_weights(p.x, p.F, {**_grid().settings(), "transfer": _core.TRANSFER_FLIP,
                                       "lp": 0.0})

@@ -73,7 +73,7 @@ static int parse_grid(PyObject *s, mpm_grid *g)
     /* the uGIMP particle half-width "lp" [m] (shape.h), needed by that shape only */
     g->lp_g = 0.0;
     g->cpdi_aspect = INFINITY;
-    if (g->shape == SHAPE_CPDI) { /* CPDI1: the undeformed domain's half-width, plane FLIP */
+    if (g->shape == SHAPE_CPDI) { /* CPDI1: the undeformed domain's half-width, FLIP */
         double lp;
         if (get_double(s, "lp", &lp)) return -1;
         g->lp_g = lp * g->inv_h;
@@ -82,9 +82,9 @@ static int parse_grid(PyObject *s, mpm_grid *g)
                          "lp (the CPDI particle domain's half-width) must be > 0 m (got %g m)", lp);
             return -1;
         }
-        if (g->geometry != GEOM_PLANE || g->transfer != TRANSFER_FLIP) {
-            PyErr_SetString(PyExc_ValueError, "shape cpdi is built for geometry plane and transfer "
-                                              "flip only (r-z and APIC are not)");
+        if (g->transfer != TRANSFER_FLIP) {
+            PyErr_SetString(PyExc_ValueError, "shape cpdi is built for transfer flip only (APIC "
+                                              "is not)");
             return -1;
         }
         if (get_double(s, "cpdi_aspect", &g->cpdi_aspect)) return -1;

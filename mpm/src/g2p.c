@@ -101,15 +101,17 @@ MPM_HOT void gather_separable(const mpm_grid *g, const double *g_node, const dou
 }
 
 /* CPDI1 (shape.h), corner by corner: with v_c = sum_I N_I(x_c) v_I the grid velocity at
- * corner c (its 2 x 2 linear stencil), v_p-sums = 1/4 sum_c v_c and L_p = sum_c v_c (x) g_c
- * (the same for the increment dv). Plane strain, FLIP: B and the r-z rate are not used. */
+ * corner c (its 2 x 2 linear stencil), v_p-sums = sum_c wc_c v_c and L_p = sum_c v_c (x) g_c
+ * (the same for the increment dv); in r-z wc_c, g_c are the r-weighted ones (shape.h) and
+ * the hoop rate's radial velocity is the plain average 1/4 sum_c v_c,r. FLIP: B is not used. */
 MPM_HOT void gather_cpdi(const mpm_grid *g, const double *g_node, const double *xp, const double *F,
-                         gathered *o)
+                         gathered *o, const int axisym)
 {
     cpdi_corners c;
-    cpdi_corners_of(g, xp, F, &c);
+    cpdi_corners_of(g, xp, F, &c, axisym);
     const int nx = g->nx;
     v2d v = {0.0, 0.0}, d = {0.0, 0.0}, Lx = {0.0, 0.0}, Ly = {0.0, 0.0};
+    double vr = 0.0;
     for (int k = 0; k < 4; k++) {
         v2d u = {0.0, 0.0}, du = {0.0, 0.0};
         for (int b = 0; b < 2; b++) {
@@ -120,16 +122,23 @@ MPM_HOT void gather_cpdi(const mpm_grid *g, const double *g_node, const double *
                 du += N * *(const v2du *)(n + 3);
             }
         }
-        v += u;
-        d += du;
+        if (axisym) {
+            v += c.wc[k] * u;
+            d += c.wc[k] * du;
+            vr += u[0];
+        } else {
+            v += u;
+            d += du;
+        }
         Lx += c.gx[k] * u; /* (dvx/dx, dvy/dx) */
         Ly += c.gy[k] * u; /* (dvx/dy, dvy/dy) */
     }
-    o->v[0] = 0.25 * v[0];
-    o->v[1] = 0.25 * v[1];
-    o->vr = o->v[0];
-    o->dv[0] = 0.25 * d[0];
-    o->dv[1] = 0.25 * d[1];
+    const double q = axisym ? 1.0 : 0.25; /* plane: wc = 1/4, applied once here */
+    o->v[0] = q * v[0];
+    o->v[1] = q * v[1];
+    o->vr = axisym ? 0.25 * vr : o->v[0];
+    o->dv[0] = q * d[0];
+    o->dv[1] = q * d[1];
     o->L[0] = Lx[0];
     o->L[1] = Ly[0];
     o->L[2] = Lx[1];
@@ -144,7 +153,7 @@ MPM_HOT void gather_particle(const mpm_grid *g, const double *g_node, const mpm_
                              const int affine)
 {
     if (shape == SHAPE_CPDI)
-        gather_cpdi(g, g_node, p->x + 2 * i, p->F + P_F_COLS * i, o);
+        gather_cpdi(g, g_node, p->x + 2 * i, p->F + P_F_COLS * i, o, axisym);
     else
         gather_separable(g, g_node, p->x + 2 * i, o, shape, axisym, affine);
 }
@@ -424,7 +433,7 @@ int mpm_g2p_phase(const mpm_grid *g, const mpm_material *mat, mpm_particles *p,
     for (ptrdiff_t i = 0; i < p->n; i++) {
         gathered o;
         if (g->shape == SHAPE_CPDI)
-            gather_particle(g, g_node, p, i, &o, SHAPE_CPDI, 0, 0);
+            gather_particle(g, g_node, p, i, &o, SHAPE_CPDI, axisym, 0);
         else if (g->shape == SHAPE_QUADRATIC)
             gather_separable(g, g_node, p->x + 2 * i, &o, SHAPE_QUADRATIC, axisym, affine);
         else if (g->shape == SHAPE_GIMP)

@@ -40,9 +40,10 @@ typedef double v2d __attribute__((vector_size(16)));
     X(q_axi_flip, SHAPE_QUADRATIC, 1, 0) X(q_axi_apic, SHAPE_QUADRATIC, 1, 1)              \
     X(g_plane_flip, SHAPE_GIMP, 0, 0) X(g_plane_apic, SHAPE_GIMP, 0, 1)                    \
     X(g_axi_flip, SHAPE_GIMP, 1, 0) X(g_axi_apic, SHAPE_GIMP, 1, 1)                        \
-    X(c_plane_flip, SHAPE_CPDI, 0, 0) /* CPDI1: plane strain, FLIP only (_core_module.c) */
+    X(c_plane_flip, SHAPE_CPDI, 0, 0)                                                      \
+    X(c_axi_flip, SHAPE_CPDI, 1, 0) /* CPDI1: FLIP only (_core_module.c) */
 // clang-format on
-#define MPM_N_VARIANTS 13 /* the entries of MPM_VARIANTS */
+#define MPM_N_VARIANTS 14 /* the entries of MPM_VARIANTS */
 typedef double v2du __attribute__((vector_size(16), aligned(8)));
 
 #define G_NF 5 /* doubles per grid node */
@@ -141,7 +142,7 @@ typedef struct {
 /* index of the grid's variant in MPM_VARIANTS */
 static inline int mpm_variant(const mpm_grid *g)
 {
-    if (g->shape == SHAPE_CPDI) return 12; /* one variant: plane strain, FLIP */
+    if (g->shape == SHAPE_CPDI) return 12 + (g->geometry == GEOM_AXISYM); /* FLIP only */
     const int s = g->shape == SHAPE_QUADRATIC ? 1 : g->shape == SHAPE_GIMP ? 2 : 0;
     return 4 * s + 2 * (g->geometry == GEOM_AXISYM) + (g->transfer == TRANSFER_APIC);
 }

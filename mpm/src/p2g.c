@@ -39,24 +39,29 @@
 
 /* CPDI1 (shape.h): corner by corner, each on its 2 x 2 linear stencil. Node I gets
  *     m_I += m_p S_Ip,  p_I += m_p S_Ip v_p,  f_I += -V_p sigma_p . grad S_Ip - S_Ip m_p g e_y
- * with S_Ip = 1/4 sum_c N_I(x_c) and grad S_Ip = sum_c N_I(x_c) g_c, summed here as corner c's
- * share N_I(x_c) (m_p / 4, m_p v_p / 4, -V_p sigma_p . g_c - m_p g e_y / 4). Plane strain,
- * FLIP (the other forms are refused, _core_module.c). The numpy twin sums S_Ip first, node by
- * node: equal to round-off. */
+ * with S_Ip = sum_c N_I(x_c) wc_c and grad S_Ip = sum_c N_I(x_c) g_c, summed here as corner
+ * c's share N_I(x_c) (m_p wc_c, m_p v_p wc_c, -V_p sigma_p . g_c - m_p g wc_c e_y). In r-z
+ * (shape.h, "Axisymmetric CPDI") wc_c and g_c are the r-weighted ones and the radial force
+ * adds the hoop term -V_p sigma_tt Sbar_Ip / r_p with the plain average Sbar_Ip = 1/4 sum_c
+ * N_I(x_c): together the exact integral of the weak form over the domain's ring for the
+ * corner interpolant of N_I. FLIP (APIC is refused, _core_module.c). The numpy twin sums
+ * S_Ip first, node by node: equal to round-off. */
 MPM_HOT void scatter_cpdi(const mpm_grid *g, const mpm_particles *p, double gravity, double *gn,
-                          ptrdiff_t lo, ptrdiff_t hi)
+                          ptrdiff_t lo, ptrdiff_t hi, const int axisym)
 {
     const int nx = g->nx;
     for (ptrdiff_t i = lo; i < hi; i++) {
         cpdi_corners c;
-        cpdi_corners_of(g, p->x + 2 * i, p->F + P_F_COLS * i, &c);
-        const double qm = 0.25 * p->mass[i];
+        cpdi_corners_of(g, p->x + 2 * i, p->F + P_F_COLS * i, &c, axisym);
+        const double m = p->mass[i];
         const double vol = p->J[i] * p->vol0[i];
         const double *s = p->stress + 4 * i;
-        const double qmv0 = qm * p->v[2 * i], qmv1 = qm * p->v[2 * i + 1], qmg = qm * gravity;
+        const double hoop = axisym ? 0.25 * vol * s[3] / p->x[2 * i] : 0.0;
         for (int k = 0; k < 4; k++) {
-            const double fx = -vol * (s[0] * c.gx[k] + s[2] * c.gy[k]);
-            const double fy = -vol * (s[2] * c.gx[k] + s[1] * c.gy[k]) - qmg;
+            const double qm = c.wc[k] * m;
+            const double qmv0 = qm * p->v[2 * i], qmv1 = qm * p->v[2 * i + 1];
+            const double fx = -vol * (s[0] * c.gx[k] + s[2] * c.gy[k]) - hoop;
+            const double fy = -vol * (s[2] * c.gx[k] + s[1] * c.gy[k]) - qm * gravity;
             for (int b = 0; b < 2; b++) {
                 double *node = gn + ((ptrdiff_t)(c.by[k] + b) * nx + c.bx[k]) * G_NF;
                 for (int a = 0; a < 2; a++, node += G_NF) {
@@ -84,7 +89,7 @@ MPM_HOT void scatter_separable(const mpm_grid *g, const mpm_particles *p, double
                                const int axisym, const int affine)
 {
     if (shape == SHAPE_CPDI) { /* not separable: its own scatter (a compile-time branch) */
-        scatter_cpdi(g, p, gravity, gn, lo, hi);
+        scatter_cpdi(g, p, gravity, gn, lo, hi, axisym);
         return;
     }
     const int S = shape == SHAPE_LINEAR ? 2 : 3;

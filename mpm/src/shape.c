@@ -33,14 +33,14 @@ void mpm_cpdi_weights(const mpm_grid *g, const double *p_x, const double *p_F, p
 {
     for (ptrdiff_t i = 0; i < n; i++) {
         cpdi_corners c;
-        cpdi_corners_of(g, p_x + 2 * i, p_F + P_F_COLS * i, &c);
+        cpdi_corners_of(g, p_x + 2 * i, p_F + P_F_COLS * i, &c, g->geometry == GEOM_AXISYM);
         for (int k = 0; k < 4; k++)
             for (int b = 0; b < 2; b++)
                 for (int a = 0; a < 2; a++) {
                     const ptrdiff_t e = 16 * i + 4 * k + 2 * b + a;
                     const double N = c.wx[k][a] * c.wy[k][b];
                     p_node[e] = (ptrdiff_t)(c.by[k] + b) * g->nx + c.bx[k] + a;
-                    p_w[e] = 0.25 * N;
+                    p_w[e] = c.wc[k] * N;
                     p_dw[2 * e] = N * c.gx[k];
                     p_dw[2 * e + 1] = N * c.gy[k];
                 }

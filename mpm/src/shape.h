@@ -206,12 +206,15 @@ MPM_HOT int support_inside(const mpm_grid *g, double gx, double gy)
 /* ---- CPDI1 (header) ---------------------------------------------------------------------- */
 
 /* The four corners of a CPDI particle: corner c's first node (bx, by), its linear hat values
- * at nodes bx + a, by + b (wx[c][a] wy[c][b], not yet divided by 4) and its gradient vector
- * g_c [1/m], grad S_Ip = sum_c N_I(x_c) g_c. */
+ * at nodes bx + a, by + b (wx[c][a] wy[c][b]), its factor wc of the weight (S_Ip = sum_c
+ * N_I(x_c) wc[c]: 1/4 in plane strain, the r-weighted (2 r_p + r_c) / 12 r_p in r-z) and its
+ * gradient vector g_c [1/m], grad S_Ip = sum_c N_I(x_c) g_c. The hoop terms' plain average
+ * is 1/4 sum_c N_I(x_c) in both. */
 typedef struct {
     int bx[4], by[4];
     double wx[4][2], wy[4][2];
     double gx[4], gy[4];
+    double wc[4];
 } cpdi_corners;
 
 /* corner signs (x_c = x_p + sx r1 + sy r2), counter-clockwise */
@@ -246,18 +249,29 @@ MPM_HOT void cpdi_domain(const mpm_grid *g, const double *F, double Fd[4])
     Fd[3] = alpha * cs + beta * F[3];
 }
 
-/* the half-extents [m] of the domain along x and y: |r1x| + |r2x|, |r1y| + |r2y| */
-MPM_HOT void cpdi_half_extent(const mpm_grid *g, const double *F, double *ex, double *ey)
+/* The domain's edge half-vectors r = (r1x, r1y, r2x, r2y) [m] and its corners (xc, yc) [m],
+ * x_c = x_p + sx r1 + sy r2: the one place they are computed, so that the weights
+ * (cpdi_corners_of), the support box (support_extent) and the grid check (cpdi_status) see
+ * bitwise the same corner, and a corner on a node line gets the same first node in each */
+MPM_HOT void cpdi_frame(const mpm_grid *g, const double *xp, const double *F, double r[4],
+                        double xc[4], double yc[4])
 {
     const double l = g->lp_g * g->h;
     double Fd[4];
     cpdi_domain(g, F, Fd);
-    *ex = l * (fabs(Fd[0]) + fabs(Fd[1]));
-    *ey = l * (fabs(Fd[2]) + fabs(Fd[3]));
+    r[0] = l * Fd[0];
+    r[1] = l * Fd[2];
+    r[2] = l * Fd[1];
+    r[3] = l * Fd[3];
+    for (int k = 0; k < 4; k++) {
+        const double sx = CPDI_SX(k), sy = CPDI_SY(k);
+        xc[k] = xp[0] + sx * r[0] + sy * r[2];
+        yc[k] = xp[1] + sx * r[1] + sy * r[3];
+    }
 }
 
 /* the margin (grid units) kept between a corner and the grid's last cell edge, so that the
- * corner computed term by term (cpdi_corners_of) never rounds onto the edge */
+ * corner never rounds onto the edge */
 #define CPDI_EDGE 1e-9
 
 /* STATUS_OK, STATUS_LEFT_GRID when a corner is off the nodes [0, nx - 1) x [0, ny - 1)
@@ -265,20 +279,24 @@ MPM_HOT void cpdi_half_extent(const mpm_grid *g, const double *F, double *ex, do
 MPM_HOT int cpdi_status(const mpm_grid *g, const double *xp, const double *F)
 {
     const double det = F[0] * F[3] - F[1] * F[2];
-    double ex, ey;
-    cpdi_half_extent(g, F, &ex, &ey);
-    const double gx = (xp[0] - g->ox) * g->inv_h, gy = (xp[1] - g->oy) * g->inv_h;
-    const double sx = ex * g->inv_h, sy = ey * g->inv_h;
-    if (!isfinite(gx + gy + sx + sy) || !(det > 0.0)) return STATUS_NONFINITE;
-    const int in = gx - sx >= CPDI_EDGE && gx + sx < g->nx - 1.0 - CPDI_EDGE && gy - sy >= CPDI_EDGE
-                   && gy + sy < g->ny - 1.0 - CPDI_EDGE;
+    double r[4], xc[4], yc[4];
+    cpdi_frame(g, xp, F, r, xc, yc);
+    int finite = det > 0.0, in = 1;
+    for (int k = 0; k < 4; k++) {
+        const double gx = (xc[k] - g->ox) * g->inv_h, gy = (yc[k] - g->oy) * g->inv_h;
+        finite = finite && isfinite(gx + gy);
+        in = in && gx >= CPDI_EDGE && gx < g->nx - 1.0 - CPDI_EDGE && gy >= CPDI_EDGE
+             && gy < g->ny - 1.0 - CPDI_EDGE;
+    }
+    if (!finite) return STATUS_NONFINITE;
     return in ? STATUS_OK : STATUS_LEFT_GRID;
 }
 
 /* Corner c's node and its two hat values along one axis at grid coordinate xg; the node is
  * clamped into [0, n - 2] (a no-op for a particle that passed cpdi_status: a guard that no
  * write leaves the grid; a NaN coordinate clamps to 0, since both comparisons with it are
- * false) */
+ * false). A corner on a node line (xg an integer) takes that node as its first, weight 1, and
+ * the next at weight 0: the same floor as support_box's. */
 MPM_HOT void cpdi_axis(double xg, int n, int *base, double w[2])
 {
     double b = floor(xg);
@@ -289,31 +307,57 @@ MPM_HOT void cpdi_axis(double xg, int n, int *base, double w[2])
     w[1] = f;
 }
 
-/* the corners of the particle at xp [m] with deformation gradient F (xx, xy, yx, yy): those
- * of its bounded domain x_p + Fd [-l, l]^2 (cpdi_domain) */
-MPM_HOT void cpdi_corners_of(const mpm_grid *g, const double *xp, const double *F, cpdi_corners *c)
+/* The corners of the particle at xp [m] with deformation gradient F (xx, xy, yx, yy): those
+ * of its bounded domain x_p + Fd [-l, l]^2 (cpdi_domain). In r-z (axisym, x = r) the weights
+ * are the r-weighted averages of the corner interpolant over the domain's ring (header,
+ * "Axisymmetric CPDI"): wc = (2 r_p + r_c) / 12 r_p and
+ *     g_c = [(2 r_c + r_c+1) n_c + (r_c-1 + 2 r_c) n_c-1] / (6 A r_p) - e_r / (4 r_p),
+ * n_c the outward normal times the length of edge c (corner c -> c + 1). */
+MPM_HOT void cpdi_corners_of(const mpm_grid *g, const double *xp, const double *F, cpdi_corners *c,
+                             const int axisym)
 {
-    const double l = g->lp_g * g->h;
-    double Fd[4];
-    cpdi_domain(g, F, Fd);
-    const double r1x = l * Fd[0], r1y = l * Fd[2], r2x = l * Fd[1], r2y = l * Fd[3];
+    double r[4], xc[4], yc[4];
+    cpdi_frame(g, xp, F, r, xc, yc);
+    const double r1x = r[0], r1y = r[1], r2x = r[2], r2y = r[3];
     const double area = 4.0 * (r1x * r2y - r1y * r2x);
     const double inv_a = area > 0.0 ? 1.0 / area : 0.0; /* A <= 0 stops the run (header) */
-    const double g1x = (r1y - r2y) * inv_a, g1y = (r2x - r1x) * inv_a;
-    const double g2x = (r1y + r2y) * inv_a, g2y = -(r1x + r2x) * inv_a;
-    c->gx[0] = g1x;
-    c->gy[0] = g1y;
-    c->gx[1] = g2x;
-    c->gy[1] = g2y;
-    c->gx[2] = -g1x;
-    c->gy[2] = -g1y;
-    c->gx[3] = -g2x;
-    c->gy[3] = -g2y;
+    if (!axisym) {
+        const double g1x = (r1y - r2y) * inv_a, g1y = (r2x - r1x) * inv_a;
+        const double g2x = (r1y + r2y) * inv_a, g2y = -(r1x + r2x) * inv_a;
+        c->gx[0] = g1x;
+        c->gy[0] = g1y;
+        c->gx[1] = g2x;
+        c->gy[1] = g2y;
+        c->gx[2] = -g1x;
+        c->gy[2] = -g1y;
+        c->gx[3] = -g2x;
+        c->gy[3] = -g2y;
+        for (int k = 0; k < 4; k++) c->wc[k] = 0.25;
+    } else {
+        const double rp = xp[0], inv_r = 1.0 / rp;
+        double dr[4], dz[4], nx[4], nz[4];
+        for (int k = 0; k < 4; k++) { /* the corners relative to x_p */
+            dr[k] = CPDI_SX(k) * r1x + CPDI_SY(k) * r2x;
+            dz[k] = CPDI_SX(k) * r1y + CPDI_SY(k) * r2y;
+        }
+        for (int k = 0; k < 4; k++) { /* edge k: corner k -> k + 1, outward normal x length */
+            const int k1 = (k + 1) & 3;
+            nx[k] = dz[k1] - dz[k];
+            nz[k] = dr[k] - dr[k1];
+        }
+        const double s = inv_a * inv_r / 6.0;
+        for (int k = 0; k < 4; k++) {
+            const int k1 = (k + 1) & 3, km = (k + 3) & 3;
+            const double a = 3.0 * rp + 2.0 * dr[k] + dr[k1]; /* 2 r_k + r_k+1 */
+            const double b = 3.0 * rp + dr[km] + 2.0 * dr[k]; /* r_k-1 + 2 r_k */
+            c->gx[k] = s * (a * nx[k] + b * nx[km]) - 0.25 * inv_r;
+            c->gy[k] = s * (a * nz[k] + b * nz[km]);
+            c->wc[k] = 0.25 + dr[k] * inv_r / 12.0;
+        }
+    }
     for (int k = 0; k < 4; k++) {
-        const double sx = CPDI_SX(k), sy = CPDI_SY(k);
-        const double xc = xp[0] + sx * r1x + sy * r2x, yc = xp[1] + sx * r1y + sy * r2y;
-        cpdi_axis((xc - g->ox) * g->inv_h, g->nx, &c->bx[k], c->wx[k]);
-        cpdi_axis((yc - g->oy) * g->inv_h, g->ny, &c->by[k], c->wy[k]);
+        cpdi_axis((xc[k] - g->ox) * g->inv_h, g->nx, &c->bx[k], c->wx[k]);
+        cpdi_axis((yc[k] - g->oy) * g->inv_h, g->ny, &c->by[k], c->wy[k]);
     }
 }
 
@@ -331,12 +375,21 @@ MPM_HOT int support_status(const mpm_grid *g, const double *xp, const double *F)
  * hold it: the position, or for CPDI the domain's corners */
 MPM_HOT void support_extent(const mpm_grid *g, const double *xp, const double *F, double e[4])
 {
-    double ex = 0.0, ey = 0.0;
-    if (g->shape == SHAPE_CPDI) cpdi_half_extent(g, F, &ex, &ey);
-    e[0] = xp[0] - ex < e[0] ? xp[0] - ex : e[0];
-    e[1] = xp[0] + ex > e[1] ? xp[0] + ex : e[1];
-    e[2] = xp[1] - ey < e[2] ? xp[1] - ey : e[2];
-    e[3] = xp[1] + ey > e[3] ? xp[1] + ey : e[3];
+    if (g->shape == SHAPE_CPDI) { /* the corners as the weights compute them (cpdi_frame) */
+        double r[4], xc[4], yc[4];
+        cpdi_frame(g, xp, F, r, xc, yc);
+        for (int k = 0; k < 4; k++) {
+            e[0] = xc[k] < e[0] ? xc[k] : e[0];
+            e[1] = xc[k] > e[1] ? xc[k] : e[1];
+            e[2] = yc[k] < e[2] ? yc[k] : e[2];
+            e[3] = yc[k] > e[3] ? yc[k] : e[3];
+        }
+        return;
+    }
+    e[0] = xp[0] < e[0] ? xp[0] : e[0];
+    e[1] = xp[0] > e[1] ? xp[0] : e[1];
+    e[2] = xp[1] < e[2] ? xp[1] : e[2];
+    e[3] = xp[1] > e[3] ? xp[1] : e[3];
 }
 
 /* The support box of particles whose positions (CPDI: domain corners, support_extent) span
