@@ -120,3 +120,114 @@ def test_square_domain_closed_form(rp):
         g = np.array([sx / (4 * LP), sy / (4 * LP) + sx * sy / (12 * rp)])
         assert_allclose(w[0, 4 * c:4 * c + 4], wc * hat, rtol=0, atol=1e-15)
         assert_allclose(dw[0, 4 * c:4 * c + 4], hat[:, None] * g, rtol=0, atol=1e-12)
+
+
+# ---- the kernels: against the twin, a uniform expansion, a uniform stress ------------------
+
+def _sim(p, **kw):
+    material = kw.pop("material", None) or Material()
+    return Simulation(_grid(), p, material, dt=0.4 * H / material.p_wave_speed, **kw)
+
+
+def _axis_cloud(seed=23, n=600, spread=0.3):
+    """n particles at r in [0.3 l, 0.1 m], z in [0.05, 0.15] m (every 6th at r < 1.5 h,
+    most of those with a corner at r < 0), random F, velocities and stresses; volume and
+    mass per radian (vol0 = 4 l^2 det F r_p, the domain's ring)."""
+    rng = np.random.default_rng(seed)
+    r = np.where(np.arange(n) % 6 == 0, 0.3 * LP + 1.5 * H * rng.random(n), 0.1 * rng.random(n) + 0.3 * LP)
+    x = np.column_stack([r, 0.05 + 0.1 * rng.random(n)])
+    F = _random_F(rng, n, spread)
+    J = np.linalg.det(F[:, :4].reshape(-1, 2, 2))
+    vol0 = 4 * LP ** 2 * x[:, 0]
+    return Particles(x=x, v=rng.normal(scale=0.1, size=(n, 2)), stress=rng.normal(scale=1e3, size=(n, 4)),
+                     mass=1500 * vol0, vol0=vol0, J=J, F=F)
+
+
+def test_p2g_and_g2p_match_twin_in_rz():
+    """r-z CPDI P2G (600 particles, a sixth next to the axis) equals the twin's node-by-node
+    sums (2e-14 of the largest nodal value; measured 5.2e-15), with the mass (1e-14; 0) and
+    the axial momentum (1e-15 of sum |m v_z|; 2.7e-17) kept; after a grid update, G2P
+    (mu(I)) gives the twin's x (1e-17 m; 8.7e-19), v (1e-15 of the largest; 7.6e-17), J and
+    F (2e-15; 4.4e-16) and stress (5e-14 of its scale; 1.1e-14)."""
+    from mpm.materials import MATERIALS
+    s = _sim(_axis_cloud())
+    p = s.particles
+    _core.p2g(p.as_tuple(), s.g_node, s.g_work, s.settings)
+    want = ref.cpdi_p2g(p.as_tuple(), s.settings)
+    assert np.abs(s.g_node - want).max() < 2e-14 * np.abs(want).max()
+    assert_allclose(s.g_node[:, 0].sum(), p.mass.sum(), rtol=1e-14)
+    assert_allclose(s.g_node[:, 2].sum(), (p.mass * p.v[:, 1]).sum(), rtol=0,
+                    atol=1e-15 * np.abs(p.mass * p.v[:, 1]).sum())
+    s.settings["model"] = MATERIALS["mu_i"]
+    _core.grid_update(s.g_node, s.settings, 0.0)
+    before = tuple(a.copy() for a in p.as_tuple())
+    x, v, stress, J, F = ref.cpdi_g2p(before, s.g_node, s.settings)
+    status, _ = _core.g2p(p.as_tuple(), s.g_node, s.settings)
+    assert status == _core.STATUS_OK
+    assert_allclose(p.x, x, rtol=0, atol=1e-17)
+    assert np.abs(p.v - v).max() < 1e-15 * np.abs(v).max()
+    assert_allclose(p.J, J, rtol=2e-15)
+    assert_allclose(p.F, F, rtol=0, atol=2e-15)
+    assert np.abs(p.stress - stress).max() <= 5e-14 * np.abs(stress).max()
+
+
+def test_uniform_radial_expansion_has_divergence_2c():
+    """The grid field v_r = c r, v_z = 0 on every node (the ghosts behind the axis included:
+    their mirrored velocity -c |r| is the same line), gathered by 600 particles at random F
+    (a sixth with corners at r < 0): L_rr = c, L_rz = L_zr = L_zz = 0 (the r-weighted
+    gradient of a linear field is exact) and the hoop rate v_r / r_p = c (the plain average
+    reproduces r), so div v = L_rr + L_zz + v_r / r = 2 c at each particle. Read back from
+    the tracked F after one G2P (F_new = (I + dt L) F, F_tt *= 1 + dt v_r / r) with dt c =
+    1e-2: L to 2e-13 c (measured 4.5e-14: F's round-off over dt c), the hoop rate to 5e-15
+    (8.9e-16), div v to 2e-13 (5.4e-14)."""
+    s = _sim(_axis_cloud(n=600))
+    p = s.particles
+    c = 1e-2 / s.dt
+    nodes = _node_xy(s.grid, np.arange(s.grid.n_nodes))
+    s.g_node.reshape(-1, 5)[:] = 0.0
+    s.g_node.reshape(-1, 5)[:, 1] = c * nodes[:, 0]
+    F0 = p.F.copy()
+    status, _ = _core.g2p(p.as_tuple(), s.g_node, s.settings)
+    assert status == _core.STATUS_OK
+    F0m, F1m = F0[:, :4].reshape(-1, 2, 2), p.F[:, :4].reshape(-1, 2, 2)
+    L = (F1m @ np.linalg.inv(F0m) - np.eye(2)) / s.dt
+    hoop = (p.F[:, 4] / F0[:, 4] - 1) / s.dt
+    assert_allclose(L / c, np.broadcast_to([[1.0, 0.0], [0.0, 0.0]], L.shape), rtol=0, atol=2e-13)
+    assert_allclose(hoop / c, 1.0, rtol=0, atol=5e-15)
+    assert_allclose((L[:, 0, 0] + L[:, 1, 1] + hoop) / c, 2.0, rtol=0, atol=2e-13)
+
+
+@pytest.mark.parametrize("deform", [False, True])
+def test_uniform_stress_is_balanced_next_to_the_axis(deform):
+    """sigma_rr = sigma_tt = sigma_zz = -p on a 2 x 2 per cell lattice filling [0, R] x
+    [0, H] (the inner domains' corners exactly on the axis), undeformed or mapped by
+    F = [[1.2, 0], [0.25, 0.8]] (positions and domains together: the domains still tile,
+    now as sheared parallelograms straddling node lines): the radial force (gradient plus
+    hoop part, node r = h with its ghost folded in) on the nodes r = h, 2 h, 3 h, away from
+    the rim and the ends, vanishes to 2e-14 of the gradient part (round-off; measured 4.8e-15
+    and 2.1e-15): the weights are exact ring integrals of the corner interpolant, which is
+    continuous across the edges the domains share."""
+    R, Z, dp = 0.1, 0.1, H / 2
+    p = block(0.0, 0.0, R, Z, dp, 1500.0, geometry="axisym")
+    if deform:
+        Fm = np.array([[1.2, 0.0], [0.25, 0.8]])
+        p.x[:] = p.x @ Fm.T
+        p.F[:, :4] = Fm.ravel()
+        p.vol0[:] = dp * dp * np.linalg.det(Fm) * p.x[:, 0]
+        p.mass[:] = 1500 * p.vol0
+    p.stress[:] = -1000.0 * np.array([1.0, 1.0, 0.0, 1.0])
+    sim = _sim(p, gravity=0.0)
+
+    def radial_force():
+        _core.p2g(p.as_tuple(), sim.g_node, sim.g_work, sim.settings)
+        nodes = sim.g_node.reshape(sim.grid.ny, sim.grid.nx, 5)
+        rows = slice(PAD + 3, PAD + 7)                    # node rows z = 3 h .. 6 h
+        fold = nodes[rows, PAD + 1, 3] - nodes[rows, PAD - 1, 3]   # r = h and its ghost at -h
+        return np.column_stack([fold, nodes[rows, PAD + 2, 3], nodes[rows, PAD + 3, 3]])
+
+    f_r = radial_force()
+    p.stress[:, 3] = 0.0
+    scale = np.abs(radial_force()).max()
+    print(f"cpdi deform={deform}: residual / gradient part at r = h, 2h, 3h: "
+          f"{np.abs(f_r).max(axis=0) / scale}")
+    assert np.abs(f_r).max() < 2e-14 * scale
