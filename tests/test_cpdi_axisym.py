@@ -231,3 +231,98 @@ def test_uniform_stress_is_balanced_next_to_the_axis(deform):
     print(f"cpdi deform={deform}: residual / gradient part at r = h, 2h, 3h: "
           f"{np.abs(f_r).max(axis=0) / scale}")
     assert np.abs(f_r).max() < 2e-14 * scale
+
+
+# ---- the solver: conservation, the geostatic cylinder --------------------------------------
+
+def test_mass_and_axial_momentum_to_round_off():
+    """The random r-z cloud (a sixth next to the axis, its domains reaching the ghost nodes
+    the axis folds), mu(I), no gravity, no other wall in reach: 50 steps keep the mass
+    exactly (per particle) and the axial momentum to 1e-15 of sum m |v| (the internal
+    forces' z parts sum to zero, the fold keeps them; measured 8.6e-18). The radial
+    momentum is not conserved in r-z (the hoop force)."""
+    p = _axis_cloud(seed=5, n=400)
+    p.stress[:] = 0.0
+    sim = _sim(p, gravity=0.0, gate_x=math.inf, base="free-slip")
+    mass0 = p.mass.copy()
+    scale = np.abs(p.mass[:, None] * p.v).sum()
+    mz0 = (p.mass * p.v[:, 1]).sum()
+    sim.advance(50)
+    assert np.abs(p.stress).max() > 0.0                        # it deformed
+    err = abs((p.mass * p.v[:, 1]).sum() - mz0) / scale
+    print(f"axial momentum change / sum m|v|: {err:.1e}")
+    assert err < 1e-15
+    assert np.array_equal(p.mass, mass0)
+    assert np.all(np.isfinite(p.F))
+
+
+def _closed_cylinder(**solver):
+    return case_from_dict({
+        "column": {"geometry": "axisym", "aspect": 0.7, "width": 0.2},
+        "domain": {"cells_per_width": 20},
+        "gate": {"mode": "closed"},
+        "solver": {"shape": "cpdi", "t_end": 0.06, "damping": 400.0, "settle": False,
+                   "stop_at_rest": False, **solver},
+        "output": {"snapshots": 0},
+    })
+
+
+def _cell_means(y, values, h):
+    cells = np.floor(y / h).astype(int)
+    return np.array([values[cells == k].mean() for k in np.unique(cells)])
+
+
+def test_geostatic_cylinder_with_gate_closed(tmp_path):
+    """tests/test_gimp.py's r-z geostatic column with CPDI: gate closed (a cylindrical wall
+    at r0), zero initial stress, settled with grid damping: sigma_zz = -rho g (H - z) per
+    cell row from two cells below the top to the base to 8e-3 (uGIMP's bound there), and
+    to 5e-4, a small multiple of CPDI's own error (measured 1.35e-4, next to the axis
+    too), sigma_rr K0 times it (1e-2), the cells next to the axis (r < 2 h) the same;
+    nothing past the wall."""
+    case = _closed_cylinder()
+    metrics = run_case(case, tmp_path / "run", progress=False)
+    final = np.load(tmp_path / "run" / "final.npz")
+    record = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert record["resolved"]["extensive_per"] == "radian"
+    x, s = final["x"], final["stress"]
+    H0, rho, h = metrics["H0"], case.material.density, 0.01
+    keep = H0 - x[:, 1] > 2 * h
+    got = _cell_means(x[keep, 1], s[keep, 1], h)
+    want = _cell_means(x[keep, 1], -rho * G * (H0 - x[keep, 1]), h)
+    axis = keep & (x[:, 0] < 2 * h)
+    got_axis = _cell_means(x[axis, 1], s[axis, 1], h)
+    want_axis = _cell_means(x[axis, 1], -rho * G * (H0 - x[axis, 1]), h)
+    print(f"cpdi r-z geostatic: max relative error {np.max(np.abs(got / want - 1)):.2e}, "
+          f"next to the axis {np.max(np.abs(got_axis / want_axis - 1)):.2e}")
+    assert len(got) >= 9
+    assert_allclose(got, want, rtol=8e-3)
+    nu = case.material.poisson_ratio
+    assert_allclose(_cell_means(x[keep, 1], s[keep, 0], h), nu / (1 - nu) * got, rtol=1e-2)
+    assert_allclose(got_axis, want_axis, rtol=8e-3)
+    assert_allclose(got, want, rtol=5e-4)
+    assert_allclose(got_axis, want_axis, rtol=5e-4)
+    assert x[:, 0].max() <= metrics["L0"] + 0.5 * h
+
+
+def test_geostatic_initial_stress_in_balance():
+    """tests/test_axisym.py's started-geostatic cylinder with CPDI (sigma_rr = sigma_tt =
+    K0 sigma_zz, no damping): after 0.02 s max |v| < 0.005 m/s and sigma_zz kept to 1 %
+    off the axis and in the cell column next to it (that test's standard). CPDI on the
+    2 x 2 lattice integrates the linear hats exactly over each ring, so the start is in
+    discrete equilibrium to round-off, as the linear spline's (0 there): measured
+    max |v| 3.1e-17 m/s and sigma_zz moved 1.2e-14, asserted < 1e-15 m/s and 1e-13."""
+    prepared = prepare(_closed_cylinder(initial_stress="geostatic", damping=0.0))
+    sim, h = prepared.simulation, 0.01
+    p = sim.particles
+    s0 = p.stress.copy()
+    sim.advance(sim.steps_until(0.02))
+    keep = prepared.H0 - p.x[:, 1] > 2 * h
+    off_axis = keep & (p.x[:, 0] > h)
+    rel = np.abs(p.stress[keep, 1] / s0[keep, 1] - 1)
+    print(f"cpdi r-z started geostatic: max |v| {np.abs(p.v).max():.2e} m/s, sigma_zz moved "
+          f"{rel.max():.2e} (off axis {np.abs(p.stress[off_axis, 1] / s0[off_axis, 1] - 1).max():.2e})")
+    assert np.abs(p.v).max() < 0.005
+    assert_allclose(p.stress[off_axis, 1], s0[off_axis, 1], rtol=0.01)
+    assert_allclose(p.stress[keep & ~off_axis, 1], s0[keep & ~off_axis, 1], rtol=0.01)
+    assert np.abs(p.v).max() < 1e-15
+    assert rel.max() < 1e-13
