@@ -40,8 +40,11 @@ def _run_parser(sub):
     run.add_argument("--step-order", choices=("usl", "musl", "usf"),
                      help="MPM step order (default usl)")
     run.add_argument("--shape", choices=SHAPES,
-                     help="MPM shape functions (default quadratic; gimp: uGIMP; cpdi: CPDI1, plane strain; "
+                     help="MPM shape functions (default quadratic; gimp: uGIMP; cpdi: CPDI1, plane and r-z; "
                           "docs/numerics.md)")
+    run.add_argument("--cpdi-max-aspect", metavar="A",
+                     help="largest aspect ratio of a CPDI particle domain, a number >= 1 or inf "
+                          "(solver.cpdi_max_aspect, default 4; with --shape cpdi)")
     run.add_argument("--vtk", action="store_const", const=True,
                      help="also write the snapshots as ParaView files (needs the extra 'vtk')")
     run.add_argument("--resume", action="store_true",
@@ -117,6 +120,19 @@ def _bench_threads(text: str) -> list[int]:
     return [int(v) for v in values]
 
 
+def _cpdi_aspect(text: str) -> float:
+    """--cpdi-max-aspect's value: the case key's range (mpm.config.Solver), a number >= 1
+    or inf."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not value >= 1.0:
+        raise ValueError(f"--cpdi-max-aspect must be a number >= 1 (the largest aspect ratio of a "
+                         f"CPDI particle domain) or inf (got {text!r})")
+    return value
+
+
 def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
@@ -132,6 +148,8 @@ def main(argv=None) -> int:
                                                      and args.dem_timeout > 0):
                 return _fail(f"--dem-timeout must be a finite number of seconds > 0, "
                              f"got {args.dem_timeout}")
+            if args.cpdi_max_aspect is not None:
+                args.cpdi_max_aspect = _cpdi_aspect(args.cpdi_max_aspect)
             out = engines.run_from_args(args)
             print(out)
             return 0

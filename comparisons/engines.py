@@ -36,7 +36,7 @@ FLAGS = {
     "model": ("material", "model"), "gate": ("gate", "mode"), "t_end": ("solver", "t_end"),
     "threads": ("solver", "threads"),
     "step_order": ("solver", "step_order"), "vtk": ("output", "vtk"),
-    "shape": ("solver", "shape"),
+    "shape": ("solver", "shape"), "cpdi_max_aspect": ("solver", "cpdi_max_aspect"),
 }
 
 

@@ -486,3 +486,30 @@ def test_case_file_and_command_line_select_cpdi(tmp_path):
     """solver.shape = "cpdi" from a case file and --shape cpdi on `collapse run` reach the
     solver (run.json's case; the domain half-width is half the particle spacing)."""
     assert_shape_selectable(tmp_path, "cpdi")
+
+
+@pytest.mark.parametrize("bad", ["0.5", "abc", "nan", "-1"])
+def test_command_line_refuses_a_bad_domain_bound(bad, capsys):
+    """--cpdi-max-aspect takes the case key's range (a number >= 1 or inf): anything else is
+    exit status 2 with one line naming the flag, before any run starts."""
+    from comparisons.cli import main
+    assert main(["run", "--shape", "cpdi", "--cpdi-max-aspect", bad, "--out", "unused"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--cpdi-max-aspect" in err[0] and repr(bad) in err[0]
+
+
+@pytest.mark.parametrize("geometry,bound", [("plane", "inf"), ("axisym", "2.5")])
+def test_command_line_sets_the_domain_bound(tmp_path, geometry, bound):
+    """--cpdi-max-aspect A with --shape cpdi reaches the case (run.json) and the grid, in
+    plane strain and r-z; given with another shape it is refused (exit 2) naming the key."""
+    import json
+    from comparisons.cli import main
+    out = tmp_path / "run"
+    assert main(["run", "--shape", "cpdi", "--cpdi-max-aspect", bound, "--geometry", geometry,
+                 "--cells-per-width", "8", "--aspect", "0.5", "--t-end", "0.01",
+                 "--out", str(out)]) == 0
+    record = json.loads((out / "run.json").read_text())
+    assert float(record["case"]["solver"]["cpdi_max_aspect"]) == float(bound)   # JSON: "inf"
+    assert record["case"]["column"]["geometry"] == geometry
+    assert main(["run", "--shape", "quadratic", "--cpdi-max-aspect", bound,
+                 "--out", str(tmp_path / "other")]) == 2
