@@ -513,3 +513,44 @@ def test_command_line_sets_the_domain_bound(tmp_path, geometry, bound):
     assert record["case"]["column"]["geometry"] == geometry
     assert main(["run", "--shape", "quadratic", "--cpdi-max-aspect", bound,
                  "--out", str(tmp_path / "other")]) == 2
+
+
+@pytest.mark.parametrize("geometry", ["plane", "axisym"])
+@pytest.mark.parametrize("F_diag", [(1.0, 1.0), (2.0, 0.5)])
+def test_corner_exactly_on_a_node_line(geometry, F_diag):
+    """A grid whose numbers are exact in binary (h = 1/4 m, origin -1/2 m, l = 1/16 m): a
+    domain x_p + diag(a, b) [-l, l]^2 with x_p = (1 + a l, 1 + b l) has its lower-left
+    corner exactly on the node lines x = 1, y = 1 (grid coordinate 6). That corner takes node
+    6 as its first, with hat weights exactly (1, 0); moved one ulp down (x_p - ulp) it takes
+    node 5 at weight ~4e-16 and node 6 at 1 - 4e-16. The node weights summed over the corners
+    then change by the move only (4e-15: one ulp of x_p is 9e-16 in grid units, times the
+    weights' slopes; measured 1.3e-15), as the hat is continuous across the line; the
+    partition of unity holds (1e-15) and the C shares equal the twin's. The support box and
+    the grid check compute the corners with the same arithmetic (shape.h cpdi_frame), so the
+    first node they use is this one."""
+    h, lp = 0.25, 0.0625
+    grid = make_grid("cpdi", geometry, h, 4.0, 4.0, half_width=lp, cpdi_max_aspect=math.inf)
+    assert grid.ox == -0.5 and grid.oy == -0.5
+    s = {**grid.settings(), "transfer": _core.TRANSFER_FLIP}
+    a, b = F_diag
+    x0 = np.array([1.0 + a * lp, 1.0 + b * lp])
+    xs = np.array([x0, np.nextafter(x0, 0.0), np.nextafter(x0, 4.0)])
+    F = np.tile([a, 0.0, 0.0, b, 1.0], (3, 1))
+    node, w, dw = _core.cpdi_weights(xs, F, s)
+    rnode, rw, rdw = ref.cpdi_weights(xs, F, s)
+    first = (6 + 6 * grid.nx, 5 + 5 * grid.nx, 6 + 6 * grid.nx)   # corner 0's first node
+    for i in range(3):
+        assert node[i, 0] == first[i], i
+        assert np.array_equal(node[i], rnode[i])
+    assert abs(w[0, 0] - 0.25 * (1.0 if geometry == "plane" else 1 - a * lp / (3 * x0[0]))) < 1e-16
+    assert w[0, 1] == 0.0 and w[0, 2] == 0.0 and w[0, 3] == 0.0
+    assert 0 < w[1, 0] < 1e-15
+    assert_allclose(w, rw, rtol=0, atol=1e-15)
+    assert_allclose(w.sum(axis=1), 1.0, rtol=0, atol=1e-15)
+    sums = [{} for _ in range(3)]
+    for i in range(3):
+        for k in range(16):
+            sums[i][node[i, k]] = sums[i].get(node[i, k], 0.0) + w[i, k]
+    for i in (1, 2):
+        for k in set(sums[0]) | set(sums[i]):
+            assert abs(sums[i].get(k, 0.0) - sums[0].get(k, 0.0)) < 4e-15, (i, k)
