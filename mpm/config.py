@@ -231,12 +231,12 @@ class Solver:
     2011): each particle the parallelogram x_p + F [-l_p, l_p]^2 carried by its deformation
     gradient, the weights the average of the linear hats from its four corners, USL with the
     linear spline's modified update (in r-z with the r-weighted averages over the domain's
-    ring); ``transfer = "flip"`` and a model other than ``nonlocal`` only. ``cpdi_max_aspect`` (default :data:`CPDI_MAX_ASPECT`, >= 1, or
-    ``inf`` for unbounded CPDI1) bounds the aspect ratio of each CPDI domain: past it the
-    domain keeps its area, rotation and principal axes and its stretches are capped (a
-    particle's own ``p_F`` is untouched); without it the domains of the tall collapse
-    stretch into needles and a front particle goes non-finite (mpm/src/shape.h,
-    benchmarks/results/shapes.md).
+    ring); ``transfer = "flip"`` and a model other than ``nonlocal`` only.
+    ``cpdi_max_aspect`` (default :data:`CPDI_MAX_ASPECT`, >= 1, or ``inf`` for unbounded
+    CPDI1) bounds the aspect ratio of each CPDI domain: past it the domain keeps its area,
+    rotation and principal axes and its stretches are capped (a particle's own ``p_F`` is
+    untouched); without it the domains of the tall collapse stretch into needles and a front
+    particle goes non-finite (mpm/src/shape.h, benchmarks/results/shapes.md).
 
     ``transfer`` is ``flip`` (the FLIP/PIC blend) or ``apic``. The blend is set by one of
     four keys; by default (none given) it is the relaxation of ``pic_viscosity_number``

@@ -503,6 +503,7 @@ def test_command_line_sets_the_domain_bound(tmp_path, geometry, bound):
     """--cpdi-max-aspect A with --shape cpdi reaches the case (run.json) and the grid, in
     plane strain and r-z; given with another shape it is refused (exit 2) naming the key."""
     import json
+
     from comparisons.cli import main
     out = tmp_path / "run"
     assert main(["run", "--shape", "cpdi", "--cpdi-max-aspect", bound, "--geometry", geometry,

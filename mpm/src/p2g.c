@@ -18,7 +18,8 @@
  * The quadratic spline adds the correction - A_p^2 / 24 (2 s_rr + s_tt) d2N_Ip/dr2, which
  * makes the discrete radial equilibrium of a uniform stress exact at every node.
  * uGIMP integrates these terms exactly over the particle's ring (shape.h: the r-weighted
- * weights and gradients, and the plain averages for the hoop term), so it needs no correction.
+ * weights and gradients, and the plain averages for the hoop term), so it needs no correction;
+ * so does CPDI, for its corner interpolant over its domain's ring (scatter_cpdi).
  *
  * Race-free in parallel, without atomics. The particles are cut in bands of consecutive
  * blocks (mpm.h). With the particles sorted by cell the bands are stacked in rows, and when

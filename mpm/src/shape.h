@@ -50,10 +50,25 @@
  * stops the run as having left the grid (cpdi_status), and one whose det F <= 0 (an inverted
  * or collapsed domain: A <= 0) as non-finite; before that check, a weight computation at
  * A <= 0 uses 1 / A = 0 (no NaN reaches the grid). The USL step takes the linear spline's
- * modified update for CPDI (step.c: a thin domain straddling a node line is a sliver). Plane
- * strain only: the r-z form (the r-weighted averages over a deformed ring) is not built, nor
- * APIC (D_p of a deformed domain), nor the nonlocal fluidity's projection; all are refused
- * (_core_module.c, mpm/config.py).
+ * modified update for CPDI (step.c: a thin domain straddling a node line is a sliver). APIC
+ * (D_p of a deformed domain) and the nonlocal fluidity's projection are not built; both are
+ * refused (_core_module.c, mpm/config.py).
+ *
+ * Axisymmetric CPDI (r-z, x = r; the ring integrals of Nairn & Guilkey 2015 applied to the
+ * corner interpolant N^_I): the domain's ring has volume per radian A r_p (r_p is its
+ * centroid), and
+ *     S_Ip      = (1 / A r_p) int N^_I r dA      = sum_c N_I(x_c) (2 r_p + r_c) / 12 r_p
+ *     grad S_Ip = (1 / A r_p) int grad N^_I r dA = sum_c N_I(x_c) g_c,
+ *     g_c = [(2 r_c + r_c+1) n_c + (r_c-1 + 2 r_c) n_c-1] / (6 A r_p) - e_r / 4 r_p
+ * (the divergence theorem: the edges' integral of N^ r n, n_c the outward normal times the
+ * length of edge c -> c + 1, on which N^ and r are linear, minus int N^ grad r), and the hoop
+ * terms (force -V_p sigma_tt N / r, rate v_r / r) take the plain average 1/4 sum_c N_I(x_c),
+ * the ring's r cancelling the 1 / r. These sum to one and zero at any F; a uniform stress on
+ * domains that tile is in discrete equilibrium at every node. A corner at r < 0 (a domain
+ * over the axis) lands on the ghost nodes, which grid.c folds onto their mirrors: as for
+ * uGIMP, the part at r < 0, weighted by r < 0, cancels against its mirror image, and the mass
+ * and partition of unity are kept exactly (no clipping). Its factor (2 r_p + r_c) / 12 r_p
+ * would turn negative only past r_c = -2 r_p (not guarded: the lattice starts at r_p >= l).
  *
  * The domain bound (g->cpdi_aspect, solver.cpdi_max_aspect, default 4): the domain is
  * x_p + Fd [-l, l]^2, Fd = F while the domain's aspect ratio (the ratio l1 / l2 of F's
