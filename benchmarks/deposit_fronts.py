@@ -4,20 +4,23 @@
 
 For each run directory (its ``final.npz``, ``metrics.json`` and ``run.json``) one JSON line:
 
-- ``connected``: the harness's runout (L_inf - L0) / L0 (farthest particle linked to the
-  main mass within 1.5 particle spacings, plus half a spacing; comparisons/profiles.py);
+- ``connected``: the connected front as (L - L0) / L0 (farthest particle linked to the main
+  mass within 1.5 particle spacings, plus half a spacing; ``runout_connected_norm``, or
+  ``runout_norm`` of a run made before session 10);
 - ``p90``, ``p95``, ``p99``: the mass-weighted percentiles of x, as (x - L0) / L0;
-- ``grain``: the grain-scale front: the farthest x where the deposit, coarse-grained over
-  a window l = max(d, particle spacing) centred on x, holds a bulk thickness of at least
-  l / 2 (mass / bulk density / l), over the main mass linked within 1.5 l. A DEM grain
-  layer reads about 0.9 d in bulk thickness, so its connected front and this one agree
-  within ~2 %; for an MPM cloud finer than the grains it ignores the film thinner than half
-  a grain that the connected front follows.
+- ``grain``: the grain-scale front, the harness's runout since session 10
+  (``comparisons.profiles.grain_front``): the far edge of the farthest window of width
+  l = max(d, particle spacing) whose bulk thickness (volume at the bulk density / l) is at
+  least l / 2, over the main mass linked within 1.5 l. A DEM grain layer reads about 0.9 d
+  in bulk thickness, so its connected front and this one agree within ~2 %; for an MPM
+  cloud finer than the grains it ignores the film thinner than half a grain that the
+  connected front follows.
 
-d is the grain diameter: the DEM's own, or for the MPM ``--grain-diameter`` (default
-L0 / 20, the default campaign's d / L0). The bulk density is the MPM material's density, or
-the DEM grains' density times their settled packing fraction. Plane strain only (the bulk
-thickness of an r-z cloud needs the 2 pi r weighting; those runs are skipped with a note).
+d is the grain diameter: the DEM's own, or for the MPM ``--grain-diameter`` (default: the
+``d=`` of the run's calibration record, else its ``material.grain_diameter``). The bulk
+density is the MPM material's density, or the DEM grains' density times their settled
+packing fraction; in r-z the volumes are per radian (the percentiles are then per radian of
+mass, i.e. the cylinder's).
 """
 from __future__ import annotations
 
@@ -28,34 +31,33 @@ from pathlib import Path
 
 import numpy as np
 
-from comparisons import profiles
+from comparisons import finish, profiles
 
 
-def _spacing(metrics: dict) -> float:
-    return float(metrics["front_definition"].split(" of ")[1].split(" m")[0])
+def _spacing(metrics: dict, info: dict) -> float:
+    if metrics["engine"] == "dem":
+        return float(metrics["grain_diameter"])
+    return float(info["resolved"]["particle_spacing"])
 
 
 def bulk_volumes(run: Path, final, metrics: dict, info: dict) -> np.ndarray:
-    """Each particle's or grain's volume at the bulk density (per metre of thickness)."""
+    """Each particle's or grain's volume at the bulk density, per metre of slab or per radian
+    (the harness's rule: comparisons/finish.py ``mpm_grains`` / ``dem_grains``)."""
     if metrics["engine"] == "dem":
-        width = info["config"]["derived"]["slab_width_m"]
-        return np.asarray(final["volume"]) / width / metrics["packing_fraction"]
+        info = {**info, "geometry": metrics["geometry"],
+                "packing_fraction": metrics["packing_fraction"]}
+        return finish.dem_grains(info, final["volume"], metrics["grain_diameter"])[0]
     return np.asarray(final["mass"]) / info["case"]["material"]["density"]
 
 
-def grain_front(p_x, volume, spacing, d, mass=None) -> float:
-    """The grain-scale front (module docstring) of a plane cloud, in metres from the wall."""
-    ell = max(d, spacing)
-    mask = profiles.main_mass(p_x, spacing, link=1.5 * ell / spacing, mass=mass)
-    x, vol = p_x[mask, 0], volume[mask]
-    order = np.argsort(x)
-    xs, cum = x[order], np.concatenate([[0.0], np.cumsum(vol[order])])
-    centres = np.arange(0.0, xs[-1] + ell, ell / 8)
-    lo = np.searchsorted(xs, centres - ell / 2)
-    hi = np.searchsorted(xs, centres + ell / 2, side="right")
-    thick = (cum[hi] - cum[lo]) / ell
-    covered = np.flatnonzero(thick >= 0.5 * ell)
-    return float(centres[covered.max()] + ell / 2) if covered.size else float("nan")
+def mpm_grain(info: dict) -> float | None:
+    """The grain diameter an MPM run's material stands for: the ``d=`` of its calibration
+    record (a run made before the resolved material carried it), else its grain_diameter."""
+    material = info["case"]["material"]
+    for part in str(material.get("calibration") or "").split():
+        if part.startswith("d="):
+            return float(part[2:])
+    return material.get("grain_diameter")
 
 
 def measure(run: Path, grain_diameter: float | None) -> dict:
@@ -63,18 +65,22 @@ def measure(run: Path, grain_diameter: float | None) -> dict:
     metrics = json.loads((run / "metrics.json").read_text())
     info = json.loads((run / "run.json").read_text())
     L0 = metrics["L0"]
+    connected = metrics.get("runout_connected_norm", metrics["runout_norm"])  # older runs: L_inf
     row = {"run": str(run), "engine": metrics["engine"], "geometry": metrics["geometry"],
-           "connected": round(metrics["runout_norm"], 4), "H": round(metrics["height_norm"], 4)}
-    if metrics["geometry"] != "plane":
-        return row | {"note": "r-z: not measured (plane strain only)"}
+           "connected": round(connected, 4), "H": round(metrics["height_norm"], 4)}
     p_x, mass = np.asarray(final["x"])[:, :2], np.asarray(final["mass"])
     weights = mass / mass.sum()
     order = np.argsort(p_x[:, 0])
     cum = np.cumsum(weights[order])
     for q in (90, 95, 99):
         row[f"p{q}"] = round((p_x[order][np.searchsorted(cum, q / 100), 0] - L0) / L0, 4)
-    d = metrics.get("grain_diameter") if metrics["engine"] == "dem" else grain_diameter or L0 / 20
-    front = grain_front(p_x, bulk_volumes(run, final, metrics, info), _spacing(metrics), d, mass)
+    if metrics["engine"] == "dem":
+        d = metrics["grain_diameter"]
+    else:
+        d = grain_diameter or mpm_grain(info) or L0 / 20
+    front = profiles.grain_front(p_x, bulk_volumes(run, final, metrics, info),
+                                 _spacing(metrics, info), d, geometry=metrics["geometry"],
+                                 mass=mass)
     return row | {"grain": round((front - L0) / L0, 4), "d": d}
 
 
@@ -82,7 +88,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", type=Path)
     parser.add_argument("--grain-diameter", type=float, default=None,
-                        help="the MPM's grain diameter d [m] (default L0 / 20)")
+                        help="the MPM's grain diameter d [m] (default: the run's own)")
     args = parser.parse_args(argv)
     for run in args.runs:
         print(json.dumps(measure(run, args.grain_diameter)), flush=True)

@@ -20,50 +20,80 @@ from mpm import io
 from . import profiles
 from .case import axes_gravity, time_scale
 
-FRONT = "connected"     # the front reported as L_inf: farthest particle linked to the main mass
+#: The front reported as L_inf (and the series' ``front``): the grain-scale front
+#: (:func:`comparisons.profiles.grain_front`), the same for MPM particles and DEM grains. The
+#: connected front (farthest particle linked to the main mass) is kept as ``L_connected``.
+FRONT = "grain"
 
 
-def cloud_measures(p_x, spacing, mass=None, p_F=None) -> dict:
-    """Front and height at the wall of one (N,2) cloud, for a series row (from the particle
-    domains when the cloud carries its deformation gradients ``p_F``)."""
+def cloud_measures(p_x, spacing, mass=None, p_F=None, *, grains=None) -> dict:
+    """Front and height at the wall of one (N,2) cloud, for a series row (the height from the
+    particle domains when the cloud carries its deformation gradients ``p_F``).
+
+    ``grains`` = ``(volume, d, geometry)``: the bulk volumes, grain diameter and geometry of
+    :func:`comparisons.profiles.grain_front`, whose front is then the row's ``front``;
+    without it the connected front."""
     front, height = profiles.front_and_wall_height(p_x, spacing, mass=mass, p_F=p_F)
+    if grains is not None:
+        volume, d, geometry = grains
+        front = profiles.grain_front(p_x, volume, spacing, d, geometry=geometry, mass=mass)
     return {"front": front, "height_at_wall": height}
 
 
 def law_metrics(p_x, spacing, series: dict, L0: float, H0: float, *, g: float | None = None,
                 domain_length: float | None = None, mass=None,
-                p_F=None) -> tuple[dict, dict]:
+                p_F=None, grains=None) -> tuple[dict, dict]:
     """The law-facing metrics of the final cloud, and its surface profile ``{x, h}``.
 
     ``series`` holds ``t`` and ``front`` (the stop time is read from it with a tolerance
     of one particle spacing, :func:`comparisons.profiles.front_stop`); ``g`` is the run's
     gravity for t_stop / sqrt(H0 / g) (:func:`comparisons.case.axes_gravity`). ``p_F``
     (an MPM cloud's deformation gradients) makes front, profile and H_inf those of the
-    particle domains (:mod:`comparisons.profiles`, "Particle domain").
+    particle domains (:mod:`comparisons.profiles`, "Particle domain"). ``grains`` =
+    ``(volume, d, geometry)`` makes L_inf the grain-scale front (:data:`FRONT`); the
+    connected front is ``L_connected`` either way.
     """
-    ex = profiles.extract(p_x, spacing, mass=mass, p_F=p_F)
+    volume, d, geometry = (None, None, "plane") if grains is None else grains
+    ex = profiles.extract(p_x, spacing, mass=mass, p_F=p_F, volume=volume, grain=d,
+                          geometry=geometry)
+    front = ex.front if ex.front_grain is None else ex.front_grain
+    definition = (f"grain (windows of {max(d, spacing):.4g} m at least half as thick, main "
+                  f"mass linked within {ex.link:g} windows)" if grains is not None else
+                  f"connected (neighbours within {ex.link:g} spacings of {spacing:.4g} m)")
     x, h = ex.profile
     stop = profiles.front_stop(np.asarray(series["t"]), np.asarray(series["front"]), atol=spacing)
     tau_c = time_scale(H0, axes_gravity(g))
     metrics = {
-        "L_inf": ex.front, "H_inf": ex.H_inf,
-        "runout_norm": (ex.front - L0) / L0, "height_norm": ex.H_inf / L0,
+        "L_inf": front, "H_inf": ex.H_inf,
+        "runout_norm": (front - L0) / L0, "height_norm": ex.H_inf / L0,
+        "L_connected": ex.front, "runout_connected_norm": (ex.front - L0) / L0,
         "t_stop": stop.t_stop, "t_stop_norm": stop.t_stop / tau_c, "stopped": bool(stop.stopped),
-        "front_definition": f"{FRONT} (neighbours within {ex.link:g} spacings of {spacing:.4g} m)",
+        "front_definition": definition,
         "front_percentile": ex.front_percentile, "front_percentile_q": ex.q,
         "n_main_mass": ex.n_main,
     }
     if domain_length is not None:
-        metrics["front_reached_domain_edge"] = bool(ex.front >= domain_length - 2 * spacing)
+        metrics["front_reached_domain_edge"] = bool(max(front, ex.front)
+                                                    >= domain_length - 2 * spacing)
     return metrics, {"x": x, "h": h}
 
 
 # ---- MPM ----------------------------------------------------------------------------------
 
+def mpm_grains(prepared) -> tuple:
+    """``(volume, d, geometry)`` of the MPM cloud for the grain-scale front: each particle's
+    volume at the column's bulk density (its mass, per metre or per radian, over
+    ``material.density``), the grain diameter the material stands for
+    (``material.grain_diameter``) and the geometry."""
+    case = prepared.case
+    return (prepared.simulation.particles.mass / case.material.density,
+            case.material.grain_diameter, case.column.geometry)
+
+
 def mpm_observer(prepared, t):
     """Series columns at each MPM output time (passed to :func:`mpm.run_case`)."""
     p = prepared.simulation.particles
-    row = cloud_measures(p.x, prepared.spacing, p_F=p.F)
+    row = cloud_measures(p.x, prepared.spacing, p.mass, p_F=p.F, grains=mpm_grains(prepared))
     if prepared.case.obstacle.present:    # the flow depth before the obstacle (wall_force.py)
         row["obstacle_probe_depth"] = _mpm_probe_depth(prepared, p.x)
     return row
@@ -85,7 +115,7 @@ def mpm_finalize(prepared, out, series):
     metrics, profile = law_metrics(p.x, prepared.spacing, series, prepared.L0, prepared.H0,
                                    g=prepared.case.solver.gravity,
                                    domain_length=prepared.simulation.grid.length, mass=p.mass,
-                                   p_F=p.F)
+                                   p_F=p.F, grains=mpm_grains(prepared))
     io.write_run_files(Path(out), profile=profile)
     metrics["base"] = prepared.case.base.condition
     if prepared.case.obstacle.present:    # wall_force.csv and the force metrics
@@ -111,6 +141,18 @@ def _dem_common_cloud(raw, geometry: str) -> dict:
             "radius": np.asarray(raw["radius"], dtype=float), "x_3d": x3, "v_3d": v3}
 
 
+def dem_grains(info: dict, volume, spacing: float) -> tuple:
+    """``(volume, d, geometry)`` of DEM grains for the grain-scale front: each grain's volume
+    at the settled column's packing fraction, per metre of slab (over the slab width) or per
+    radian of the quarter cylinder (over pi / 2), the mean grain diameter ``spacing``, and
+    the geometry."""
+    geometry = info["geometry"]
+    extent = (info["config"]["derived"]["slab_width_m"] if geometry == "plane"
+              else profiles.QUARTER)
+    return (np.asarray(volume, dtype=float) / info["packing_fraction"] / extent, spacing,
+            geometry)
+
+
 def _dem_files(result, sections: dict | None) -> dict:
     """The common run-directory files of a raw DEM result (see `write_dem_run`)."""
     info = result.info
@@ -122,7 +164,8 @@ def _dem_files(result, sections: dict | None) -> dict:
     for snap in result.snapshots:
         rows["t"].append(float(snap["t"]))
         cloud = profiles.project_cloud(snap["x"], geometry)
-        for k, v in cloud_measures(cloud, spacing, snap["mass"]).items():
+        grains = dem_grains(info, snap["volume"], spacing)
+        for k, v in cloud_measures(cloud, spacing, snap["mass"], grains=grains).items():
             rows[k].append(v)
     t = np.asarray(rows["t"])
     if len(t) and (t[0] != 0.0 or np.any(np.diff(t) <= 0)):
@@ -137,7 +180,8 @@ def _dem_files(result, sections: dict | None) -> dict:
     column = info.get("config", {}).get("column", {})
     length, H0_requested = column.get("domain_length"), column.get("H0")
     metrics, profile = law_metrics(final["x"], spacing, series, L0, H0, domain_length=length,
-                                   mass=final["mass"])
+                                   mass=final["mass"],
+                                   grains=dem_grains(info, final["volume"], spacing))
     mass = float(np.sum(final["mass"]))
     accounted = bool(len(final["id"]) == len(settled_ids)
                      and np.array_equal(np.sort(final["id"]), np.sort(settled_ids)))

@@ -58,6 +58,7 @@ __all__ = [
     "main_mass",
     "connected_front",
     "percentile_front",
+    "grain_front",
     "surface_profile",
     "height_at_wall",
     "front_and_wall_height",
@@ -362,6 +363,87 @@ def _percentile_x(x, weights, q):
     target = q / 100.0 * cum[-1]
     k = np.searchsorted(cum, target * (1.0 - 1e-12), side="left")
     return float(x[order][min(k, x.size - 1)])
+
+
+GRAIN_STEP = 16        # window centres per window width in grain_front
+#: The angle [rad] a DEM quarter cylinder spans (dem_reference/templates/axisym.in): its grains'
+#: volumes per radian are V / (pi / 2).
+QUARTER = 0.5 * np.pi
+
+
+def grain_front(p_x, volume, spacing, grain, *, geometry="plane", mass=None,
+                link=DEFAULT_LINK):
+    """Grain-scale front: where the deposit, averaged over one grain, is half a grain thick.
+
+    With the window width l = max(grain, spacing), the main mass linked within ``link * l``
+    (not ``link * spacing``: the points of a stretched MPM layer can lie farther apart than
+    the particle spacing while the material is continuous at the grain scale), and the bulk
+    thickness of a window [c - l/2, c + l/2] the main mass's bulk volume in it over the
+    window's footprint (l in plane strain, (b^2 - a^2) / 2 per radian in r-z, a = max(c - l/2,
+    0), b = c + l/2), the front is the far edge c + l/2 of the farthest window (centres l/2 +
+    k l / 16) whose thickness is at least l / 2.
+
+    So a film thinner than half a grain, which an MPM cloud finer than the grains can carry
+    and the grains cannot, does not count, nor a particle whose link to the main mass flickers
+    as the deposit settles; a DEM grain layer reads ~0.9 d thick, so for the grains this front
+    is their connected front within ~2 % (benchmarks/results/convergence.md, session 9).
+
+    Parameters
+    ----------
+    p_x : array_like, shape (N, 2)
+    volume : array_like, shape (N,)
+        Each particle's volume at the deposit's bulk density (> 0 in sum): per metre of slab
+        in plane strain, per radian in r-z (an MPM particle's mass / the bulk density; a
+        grain's volume / the packing fraction / the slab width or the angle spanned).
+    spacing : float
+        Particle size (> 0): the MPM spacing or the grain diameter.
+    grain : float
+        The grain diameter d the material stands for (> 0).
+    geometry : {"plane", "axisym"}
+    mass : array_like, shape (N,), optional
+        Pick the main mass by mass.
+    link : float
+        Neighbour distance in window widths (default 1.5).
+
+    Returns
+    -------
+    float
+        The front (x of the back wall / axis = 0). A main mass nowhere half a window thick
+        (a cloud of a few particles) has the front of its points, ``max x + spacing / 2``.
+
+    References
+    ----------
+    .. [1] docs/references.md, "Definitions".
+    """
+    if geometry not in GEOMETRIES:
+        raise ValueError(f"geometry must be one of {GEOMETRIES}, got {geometry!r}")
+    p_x = _as_cloud(p_x)
+    spacing = _as_positive(spacing, "spacing")
+    grain = _as_positive(grain, "grain")
+    link = _as_positive(link, "link")
+    vol = np.asarray(volume, dtype=np.float64)
+    if vol.shape != (p_x.shape[0],) or not np.all(np.isfinite(vol)) or np.any(vol < 0) \
+            or not vol.sum() > 0:
+        raise ValueError(f"volume must be ({p_x.shape[0]},) finite, >= 0 and not all zero")
+    ell = max(grain, spacing)
+    weights = None if mass is None else _as_mass(mass, p_x.shape[0])
+    mask = _main_mask(p_x, ell, link, weights)
+    x, vol = p_x[mask, 0], vol[mask]
+    order = np.argsort(x, kind="stable")
+    xs, cum = x[order], np.concatenate(([0.0], np.cumsum(vol[order])))
+    centres = 0.5 * ell + np.arange(int(np.ceil(max(xs[-1], 0.0) / ell * GRAIN_STEP)) + 1) \
+        * (ell / GRAIN_STEP)
+    lo = np.searchsorted(xs, centres - 0.5 * ell, side="left")
+    hi = np.searchsorted(xs, centres + 0.5 * ell, side="right")
+    if geometry == "plane":
+        footprint = np.full(centres.shape, ell)
+    else:
+        a, b = np.maximum(centres - 0.5 * ell, 0.0), centres + 0.5 * ell
+        footprint = 0.5 * (b * b - a * a)
+    covered = np.flatnonzero((cum[hi] - cum[lo]) / footprint >= 0.5 * ell)
+    if covered.size == 0:
+        return _front_of(p_x[mask], spacing)
+    return float(centres[covered[-1]] + 0.5 * ell)
 
 
 # ---------------------------------------------------------------------------------------
@@ -684,6 +766,9 @@ class Extraction:
     ----------
     front : float
         Connected front (main mass), :func:`connected_front`.
+    front_grain : float or None
+        Grain-scale front, :func:`grain_front` (None unless ``volume`` and ``grain`` were
+        given).
     front_percentile : float
         Mass-weighted ``q``-th percentile front over every particle.
     H_inf : float
@@ -698,6 +783,7 @@ class Extraction:
     """
 
     front: float
+    front_grain: float | None
     front_percentile: float
     H_inf: float
     profile: tuple
@@ -710,7 +796,7 @@ class Extraction:
 
 
 def extract(p_x, spacing, *, mass=None, geometry="plane", q=DEFAULT_PERCENTILE,
-            link=DEFAULT_LINK, p_F=None):
+            link=DEFAULT_LINK, p_F=None, volume=None, grain=None):
     """Front, percentile front, H_inf and profile of one cloud, with one main-mass search.
 
     Parameters
@@ -729,6 +815,9 @@ def extract(p_x, spacing, *, mass=None, geometry="plane", q=DEFAULT_PERCENTILE,
     p_F : array_like, shape (N, 4) or (N, 5), optional
         Deformation gradients of an MPM cloud: H_inf and profile from the particle
         domains (the module's "Particle domain"); both fronts stay the points'.
+    volume, grain : array_like (N,) and float, optional
+        Bulk volumes and grain diameter: with both, ``front_grain`` is
+        :func:`grain_front` (same ``geometry``, ``mass`` and ``link``).
 
     Returns
     -------
@@ -744,8 +833,13 @@ def extract(p_x, spacing, *, mass=None, geometry="plane", q=DEFAULT_PERCENTILE,
     front = _front_of(main, spacing)
     grid = _default_grid(front, spacing)
     wall = (np.arange(WALL_BINS) + 0.5) * spacing
+    if (volume is None) != (grain is None):
+        raise ValueError("volume and grain go together (the grain-scale front needs both)")
+    front_grain = None if volume is None else grain_front(
+        p_x, volume, spacing, grain, geometry=geometry, mass=mass, link=link)
     return Extraction(
         front=front,
+        front_grain=front_grain,
         front_percentile=percentile_front(p_x, q, mass=weights, spacing=spacing),
         H_inf=float(np.median(_envelope(main, spacing, F, wall, link))),
         profile=(grid, _envelope(main, spacing, F, grid, link)),

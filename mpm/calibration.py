@@ -13,7 +13,8 @@ is a choice of the model, not a property of the grains, and is allowed
 (:data:`ALLOWED_BESIDE_FROM`: ``model``, mu_i or nonlocal, the models that use the calibrated
 mu(I); the elastic moduli, which the calibration does not measure; the nonlocal
 ``grain_diameter`` and ``nonlocal_amplitude``; a new key of mpm.config without editing this
-file; with ``model = "nonlocal"``, ``grain_diameter`` defaults to the d that xi stands for),
+file; ``grain_diameter`` defaults to the d that xi stands for, for every model: the nonlocal
+length and the harness's grain-scale front use it),
 and ``diameter`` (m): the grain size the MPM column stands for, when it is not the calibrated
 grains' own (a column compared nondimensionally with a DEM column of L0 / d grains across
 stands for grains of its own L0 / (L0 / d)): mu_s, mu_2 and the volume fractions are
@@ -126,20 +127,20 @@ def resolve_material(values: dict) -> dict:
     digest = hashlib.sha256(record.read_bytes() + toml.read_bytes()).hexdigest()
     out = {k: v for k, v in material.items()}
     out.update({k: values[k] for k in ALLOWED_BESIDE_FROM if k in values and k != "diameter"})
-    if "diameter" in values or out.get("model") == "nonlocal":
-        d = values.get("diameter")
-        if d is not None and not (isinstance(d, (int, float)) and not isinstance(d, bool)
-                                  and 0 < d < float("inf")):
-            raise CalibrationError("material.diameter", f"must be a positive number of metres (got {d!r})")
-        try:
-            rec = json.loads(record.read_text())
-            d_cal = float(rec["grains"]["diameter"])
-            xi = float(material["xi"])
-        except (ValueError, KeyError, TypeError) as exc:
-            raise CalibrationError("material.from", f"{record} has no grain diameter or xi ({exc})") from None
-        if d is not None:
-            out["xi"] = xi * d_cal / d  # xi = I_0 / (d sqrt(rho_s)): the same I_0 and rho_s, another d
-        if out.get("model") == "nonlocal":  # its length A d: the d that xi stands for, unless given
-            out.setdefault("grain_diameter", d_cal if d is None else d)
+    d = values.get("diameter")
+    if d is not None and not (isinstance(d, (int, float)) and not isinstance(d, bool)
+                              and 0 < d < float("inf")):
+        raise CalibrationError("material.diameter", f"must be a positive number of metres (got {d!r})")
+    try:
+        rec = json.loads(record.read_text())
+        d_cal = float(rec["grains"]["diameter"])
+        xi = float(material["xi"])
+    except (ValueError, KeyError, TypeError) as exc:
+        raise CalibrationError("material.from", f"{record} has no grain diameter or xi ({exc})") from None
+    if d is not None:
+        out["xi"] = xi * d_cal / d  # xi = I_0 / (d sqrt(rho_s)): the same I_0 and rho_s, another d
+    # the grain size the material stands for: the nonlocal length A d and the harness's
+    # grain-scale front (comparisons/profiles.py grain_front); unless given
+    out.setdefault("grain_diameter", d_cal if d is None else d)
     out["calibration"] = f"{path} sha256:{digest}" + (f" d={values['diameter']:g}" if "diameter" in values else "")
     return out

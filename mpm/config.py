@@ -99,9 +99,12 @@ class Material:
     friction: float = 0.3819
     cohesion: float = 0.0
     grain_diameter: float = 5.0e-4
-    """d [m], the nonlocal model's length (``model = "nonlocal"``): the cooperativity length is
-    A d / sqrt(c(mu)). The default is the d that the default ``xi`` = I_0 / (d sqrt(rho_s))
-    stands for (I_0 = 0.279, rho_s = 2450 kg/m3: Dunatunga & Kamrin 2015's glass beads)."""
+    """d [m], the grain size the material stands for: the nonlocal model's length (``model =
+    "nonlocal"``: the cooperativity length is A d / sqrt(c(mu))) and the window of the
+    harness's grain-scale front (comparisons/profiles.py ``grain_front``, for every model).
+    The default is the d that the default ``xi`` = I_0 / (d sqrt(rho_s)) stands for
+    (I_0 = 0.279, rho_s = 2450 kg/m3: Dunatunga & Kamrin 2015's glass beads); with
+    ``from = "calibration"`` the calibrated grains' d, or ``diameter``."""
     nonlocal_amplitude: float = 0.48
     """A, the nonlocal amplitude: Henann & Kamrin (2013)'s fit for glass beads (with mu_s =
     0.3819, b = 0.9377); a published value, not a measurement of this project's grains."""
