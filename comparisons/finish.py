@@ -31,9 +31,12 @@ def cloud_measures(p_x, spacing, mass=None, p_F=None, *, grains=None) -> dict:
     particle domains when the cloud carries its deformation gradients ``p_F``).
 
     ``grains`` = ``(volume, d, geometry)``: the bulk volumes, grain diameter and geometry of
-    :func:`comparisons.profiles.grain_front`, whose front is then the row's ``front``;
-    without it the connected front."""
-    front, height = profiles.front_and_wall_height(p_x, spacing, mass=mass, p_F=p_F)
+    :func:`comparisons.profiles.grain_front`, whose front is then the row's ``front``, and the
+    height is read on bins of max(d, spacing); without it the connected front and bins of
+    one spacing."""
+    width = None if grains is None else max(grains[1], spacing)
+    front, height = profiles.front_and_wall_height(p_x, spacing, mass=mass, p_F=p_F,
+                                                   bin_width=width)
     if grains is not None:
         volume, d, geometry = grains
         front = profiles.grain_front(p_x, volume, spacing, d, geometry=geometry, mass=mass)

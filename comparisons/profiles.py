@@ -620,12 +620,16 @@ def surface_profile(p_x, spacing, *, x_grid=None, mass=None, link=DEFAULT_LINK, 
     return grid, _envelope(main, spacing, F, grid, link)
 
 
-def height_at_wall(p_x, spacing, *, mass=None, link=DEFAULT_LINK, bins=WALL_BINS, p_F=None):
+def height_at_wall(p_x, spacing, *, mass=None, link=DEFAULT_LINK, bins=WALL_BINS, p_F=None,
+                   bin_width=None):
     """H_inf: the surface height next to the symmetry wall / axis (x = 0).
 
     The median of :func:`surface_profile` at the first ``bins`` bin centres
-    x = (i + 1/2) d, i = 0 .. bins - 1 (the main-mass particles within ``bins`` spacings of
-    the wall). One column of particles or grains at the wall can sit out of line with the
+    x = (i + 1/2) w, i = 0 .. bins - 1, w = ``bin_width`` (default the spacing d; the harness
+    passes the grain-scale window max(grain, d), so that both engines read the same width
+    next to the wall: at 64 cells across L0 three MPM spacings are half a grain, and the
+    plane a = 2.7 deposit carries a strip one spacing wide at the wall 0.13 L0 above the
+    flat top beside it, benchmarks/results/convergence.md, session 10). One column of particles or grains at the wall can sit out of line with the
     rest (an MPM particle column squeezed against the mirror wall, a DEM grain lodged at the
     back wall): measured on the plane a = 2.7 demo run, the first bin alone read 0.65 L0
     where the next two read 1.08 and 0.93 L0. The median of three bins follows the deposit,
@@ -643,13 +647,17 @@ def height_at_wall(p_x, spacing, *, mass=None, link=DEFAULT_LINK, bins=WALL_BINS
     spacing = _as_positive(spacing, "spacing")
     if not isinstance(bins, (int, np.integer)) or bins < 1:
         raise ValueError(f"bins must be a positive integer, got {bins!r}")
-    x_grid = (np.arange(bins) + 0.5) * spacing
+    x_grid = (np.arange(bins) + 0.5) * _bin_width(bin_width, spacing)
     _, h = surface_profile(p_x, spacing, x_grid=x_grid, mass=mass, link=link, p_F=p_F)
     return float(np.median(h))
 
 
+def _bin_width(bin_width, spacing):
+    return spacing if bin_width is None else _as_positive(bin_width, "bin_width")
+
+
 def front_and_wall_height(p_x, spacing, *, mass=None, link=DEFAULT_LINK, bins=WALL_BINS,
-                          p_F=None):
+                          p_F=None, bin_width=None):
     """``(connected_front(...), height_at_wall(...))`` of one cloud with the main mass found
     once (the two together are a series row; the connectivity search is most of their cost).
     """
@@ -660,7 +668,7 @@ def front_and_wall_height(p_x, spacing, *, mass=None, link=DEFAULT_LINK, bins=WA
     F = _as_deformation(p_F, p_x.shape[0])
     mask = main_mass(p_x, spacing, link=link, mass=mass)
     main, F = p_x[mask], None if F is None else F[mask]
-    x_grid = (np.arange(bins) + 0.5) * spacing
+    x_grid = (np.arange(bins) + 0.5) * _bin_width(bin_width, spacing)
     return (_front_of(main, spacing), float(np.median(_envelope(main, spacing, F, x_grid, link))))
 
 
@@ -817,7 +825,8 @@ def extract(p_x, spacing, *, mass=None, geometry="plane", q=DEFAULT_PERCENTILE,
         domains (the module's "Particle domain"); both fronts stay the points'.
     volume, grain : array_like (N,) and float, optional
         Bulk volumes and grain diameter: with both, ``front_grain`` is
-        :func:`grain_front` (same ``geometry``, ``mass`` and ``link``).
+        :func:`grain_front` (same ``geometry``, ``mass`` and ``link``) and H_inf is read on
+        bins of max(grain, spacing) (:func:`height_at_wall`'s ``bin_width``).
 
     Returns
     -------
@@ -832,11 +841,11 @@ def extract(p_x, spacing, *, mass=None, geometry="plane", q=DEFAULT_PERCENTILE,
     main, F = p_x[mask], None if F is None else F[mask]
     front = _front_of(main, spacing)
     grid = _default_grid(front, spacing)
-    wall = (np.arange(WALL_BINS) + 0.5) * spacing
     if (volume is None) != (grain is None):
         raise ValueError("volume and grain go together (the grain-scale front needs both)")
     front_grain = None if volume is None else grain_front(
         p_x, volume, spacing, grain, geometry=geometry, mass=mass, link=link)
+    wall = (np.arange(WALL_BINS) + 0.5) * (spacing if grain is None else max(grain, spacing))
     return Extraction(
         front=front,
         front_grain=front_grain,

@@ -38,21 +38,22 @@ def _fails(reason):
 # (check, run) -> None (asserted to pass) or the mark of a verdict that fails today, with its
 # numbers. To edit after a change: run the ci campaign, `collapse check DIR`, and per row set
 # None (pass) or _fails("<the row's note>: <value> against <threshold>").
-# Numbers of 2026-12-17, session 8 (`python -m comparisons.baseline --write --out DIR`, then
+# Numbers of 2026-12-17, session 10 (`python -m comparisons.baseline --write --out DIR`, then
 # `collapse check DIR`): the MPM with the DEM grains' calibrated material (mu_s 0.50), pure FLIP
 # (no numerical viscosity in the comparison cases), its profile and H_inf from the particle
-# domains (the front from the points); the DEM on its glued-grain base. Every verdict passes;
-# mpm_vs_dem_runout at a = 0.7 by a margin of 0.36 % of the DEM's runout, narrower than the
-# baseline's 1 %: a drift the baseline test accepts can flip it (then mark it with the numbers).
+# domains; the DEM on its glued-grain base; the runout of both the grain-scale front (session
+# 10; the connected front gave 0.835 and 1.868 for the MPM, 0.925 and 1.867 for the DEM).
 EXPECTED = {
-    ("mpm_vs_law_runout", "mpm-plane-a0.7"): None,     # 0.835 vs 0.825: +1.3 % (25 %)
-    ("mpm_vs_law_runout", "mpm-plane-a1.4"): None,     # 1.868 vs 1.688: +11 %
+    ("mpm_vs_law_runout", "mpm-plane-a0.7"): None,     # 0.828 vs 0.825: +0.4 % (25 %)
+    ("mpm_vs_law_runout", "mpm-plane-a1.4"): None,     # 1.900 vs 1.688: +13 %
     ("mpm_vs_law_height", "mpm-plane-a0.7"): None,
     ("mpm_vs_law_height", "mpm-plane-a1.4"): None,     # 1.073 vs 1.146: -6.4 % (20 %)
     ("dem_vs_law_runout", "dem-plane-a0.7"): None,     # 0.925 vs 0.858: +7.7 %
-    ("dem_vs_law_runout", "dem-plane-a1.4"): None,     # 1.867 vs 1.681: +11 % (25 %)
-    ("mpm_vs_dem_runout", "mpm-plane-a0.7"): None,     # 0.835 vs 0.925: -9.6 % (10 %)
-    ("mpm_vs_dem_runout", "mpm-plane-a1.4"): None,     # 1.868 vs 1.867: +0.04 %
+    ("dem_vs_law_runout", "dem-plane-a1.4"): None,     # 1.831 vs 1.681: +8.9 % (25 %)
+    ("mpm_vs_dem_runout", "mpm-plane-a0.7"): _fails(
+        "the MPM's a = 0.7 runout is 10.4 % short of the DEM's (0.828 vs 0.925, grain-scale "
+        "fronts; 0.104 against 0.10); by the connected front it was -9.6 %"),
+    ("mpm_vs_dem_runout", "mpm-plane-a1.4"): None,     # 1.900 vs 1.831: +3.8 %
     ("mpm_vs_dem_height", "mpm-plane-a0.7"): None,     # 0.687 vs 0.723: -4.9 % (10 %)
     ("mpm_vs_dem_height", "mpm-plane-a1.4"): None,     # 1.073 vs 1.056: +1.6 % (10 %)
     ("mpm_vs_dem_profile", "mpm-plane-a0.7"): None,    # 0.039 (0.05)

@@ -112,3 +112,20 @@ def test_refusals():
         P.grain_front(p_x, vol, S, D, geometry="3d")
     with pytest.raises(ValueError, match="volume and grain"):
         P.extract(p_x, S, volume=vol)
+
+
+def test_height_at_wall_on_grain_bins_reads_past_a_strip_one_spacing_wide():
+    """A flat block 6 d high with a strip two spacings wide at the wall standing 2 d higher
+    (what the plane a = 2.7 MPM deposit holds at 64 cells, 1-3 spacings wide): bins of one
+    spacing (the median of three) read the strip; bins of one grain, the harness's, read the
+    block."""
+    L, H = 0.1, 6 * D
+    strip = block(2 * S, H + 2 * D, S)
+    p_x = np.vstack((strip, block(L, H, S, x0=2 * S)))
+    assert P.height_at_wall(p_x, S) == pytest.approx(H + 2 * D, abs=1e-12)
+    assert P.height_at_wall(p_x, S, bin_width=D) == pytest.approx(H, abs=1e-12)
+    vol = np.full(len(p_x), S * S)
+    assert P.extract(p_x, S, volume=vol, grain=D).H_inf == pytest.approx(H, abs=1e-12)
+    assert P.extract(p_x, S).H_inf == P.height_at_wall(p_x, S)
+    with pytest.raises(ValueError, match="bin_width"):
+        P.height_at_wall(p_x, S, bin_width=0.0)

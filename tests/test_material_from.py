@@ -60,7 +60,7 @@ def test_the_nonlocal_model_runs_with_the_calibrated_material():
     assert given.grain_diameter == 0.001        # a model choice: given, it stays
     local = case_from_dict({"material": {"from": "calibration", "poisson_ratio": 0.3}}).material
     assert local.model == "mu_i" and local.poisson_ratio == 0.3
-    assert local.grain_diameter == config.Material().grain_diameter   # mu(I) runs: unchanged
+    assert local.grain_diameter == d_cal   # every model: the d the calibrated grains have
 
 
 @pytest.mark.parametrize("key,value,why", [
