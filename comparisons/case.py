@@ -256,13 +256,16 @@ def dem_sections(case: ColumnCase, grains_across: int) -> dict:
     length when the case sets one) and ``[dem]``.
 
     Defaults the ``[dem]`` section does not set: the grain diameter (``grains_across`` grains
-    across L0), the snapshot interval (:data:`DEM_DUMPS_PER_TAU` per sqrt(H0/g)), and, when the
+    across L0), the snapshot interval (``output.series_dt`` when the case sets it, else
+    :data:`DEM_DUMPS_PER_TAU` per sqrt(H0/g)), and, when the
     case sets ``solver.t_end``, the longest collapse ``t_max`` (with ``t_min`` lowered to it if
     needed).
     """
     dem = dict(case.dem)
     L0, tau = case.width, case.tau
     dem.setdefault("diameter", L0 / grains_across)
+    if case.output.get("series_dt") is not None:   # the series interval of both engines
+        dem.setdefault("dump_interval", case.output["series_dt"])
     dem.setdefault("dump_interval", float(f"{tau / DEM_DUMPS_PER_TAU:.2g}"))
     if case.t_end is not None and "t_max" not in dem:
         dem["t_max"] = case.t_end

@@ -118,7 +118,16 @@ def dem_config(data, preset: str | None = None):
         config_sections["dem"].setdefault("mpi_ranks", case.threads)
     if case.obstacle.get("distance") is not None:
         sections = {**sections, "obstacle": dict(case.obstacle)}
-    return config_from_case_dict(config_sections), sections
+    try:
+        config = config_from_case_dict(config_sections)
+    except ValueError as exc:     # the DEM's dump interval came from the case's series interval
+        prefix = "dem.dump_interval: "
+        if (str(exc).startswith(prefix) and "dump_interval" not in case.dem
+                and case.output.get("series_dt") is not None):
+            raise ValueError("output.series_dt (the DEM's snapshot interval): "
+                             + str(exc)[len(prefix):]) from None
+        raise
+    return config, sections
 
 
 def default_out(engine: str, case: ColumnCase) -> Path:
