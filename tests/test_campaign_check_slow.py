@@ -41,13 +41,14 @@ def _fails(reason):
 # Numbers of 2026-12-17, session 10 (`python -m comparisons.baseline --write --out DIR`, then
 # `collapse check DIR`): the MPM with the DEM grains' calibrated material (mu_s 0.50), pure FLIP
 # (no numerical viscosity in the comparison cases), its profile and H_inf from the particle
-# domains; the DEM on its glued-grain base; the runout of both the grain-scale front (session
-# 10; the connected front gave 0.835 and 1.868 for the MPM, 0.925 and 1.867 for the DEM).
+# domains on bins one grain wide; the DEM on its glued-grain base; the runout of both the
+# grain-scale front (session 10; the connected front gave 0.835 and 1.868 for the MPM, 0.925
+# and 1.867 for the DEM).
 EXPECTED = {
     ("mpm_vs_law_runout", "mpm-plane-a0.7"): None,     # 0.828 vs 0.825: +0.4 % (25 %)
     ("mpm_vs_law_runout", "mpm-plane-a1.4"): None,     # 1.900 vs 1.688: +13 %
     ("mpm_vs_law_height", "mpm-plane-a0.7"): None,
-    ("mpm_vs_law_height", "mpm-plane-a1.4"): None,     # 1.073 vs 1.146: -6.4 % (20 %)
+    ("mpm_vs_law_height", "mpm-plane-a1.4"): None,     # 1.067 vs 1.146: -6.9 % (20 %)
     ("dem_vs_law_runout", "dem-plane-a0.7"): None,     # 0.925 vs 0.858: +7.7 %
     ("dem_vs_law_runout", "dem-plane-a1.4"): None,     # 1.831 vs 1.681: +8.9 % (25 %)
     ("mpm_vs_dem_runout", "mpm-plane-a0.7"): _fails(
@@ -55,7 +56,7 @@ EXPECTED = {
         "fronts; 0.104 against 0.10); by the connected front it was -9.6 %"),
     ("mpm_vs_dem_runout", "mpm-plane-a1.4"): None,     # 1.900 vs 1.831: +3.8 %
     ("mpm_vs_dem_height", "mpm-plane-a0.7"): None,     # 0.687 vs 0.723: -4.9 % (10 %)
-    ("mpm_vs_dem_height", "mpm-plane-a1.4"): None,     # 1.073 vs 1.056: +1.6 % (10 %)
+    ("mpm_vs_dem_height", "mpm-plane-a1.4"): None,     # 1.067 vs 1.056: +1.0 % (10 %)
     ("mpm_vs_dem_profile", "mpm-plane-a0.7"): None,    # 0.039 (0.05)
     ("mpm_vs_dem_profile", "mpm-plane-a1.4"): None,    # 0.026 (0.05)
     **{(check, run): None for check in ("mass_conservation", "stopped", "inside_domain")
