@@ -624,19 +624,20 @@ def height_at_wall(p_x, spacing, *, mass=None, link=DEFAULT_LINK, bins=WALL_BINS
                    bin_width=None):
     """H_inf: the surface height next to the symmetry wall / axis (x = 0).
 
-    The median of :func:`surface_profile` at the first ``bins`` bin centres
-    x = (i + 1/2) w, i = 0 .. bins - 1, w = ``bin_width`` (default the spacing d; the harness
-    passes the grain-scale window max(grain, d), so that both engines read the same width
-    next to the wall: at 64 cells across L0 three MPM spacings are half a grain, and the
-    plane a = 2.7 deposit carries a strip one spacing wide at the wall 0.13 L0 above the
-    flat top beside it, benchmarks/results/convergence.md, session 10). One column of particles or grains at the wall can sit out of line with the
-    rest (an MPM particle column squeezed against the mirror wall, a DEM grain lodged at the
-    back wall): measured on the plane a = 2.7 demo run, the first bin alone read 0.65 L0
-    where the next two read 1.08 and 0.93 L0. The median of three bins follows the deposit,
-    not that one column; on a sloped heap it reads the height at x = d, within d of the wall
-    value. With ``p_F`` the profile is that of the particle domains: an MPM particle squeezed
-    into a column off the wall is stretched across the strip it came from, and its domain
-    covers the bins its point does not (benchmarks/results/deposit_height.md).
+    The median of :func:`surface_profile` at the first ``bins`` bin centres x = (i + 1/2) w,
+    i = 0 .. bins - 1, w = ``bin_width`` (default the spacing d; the harness passes the
+    grain-scale window max(grain, d), so that both engines read the same width next to the
+    wall: at 64 cells across L0 three MPM spacings are half a grain, and the plane a = 2.7
+    deposit carries a strip 1-3 spacings wide at the wall 0.13 L0 above the flat top beside
+    it, benchmarks/results/convergence.md, session 10). One column of particles or grains at
+    the wall can sit out of line with the rest (an MPM particle column squeezed against the
+    mirror wall, a DEM grain lodged at the back wall): measured on the plane a = 2.7 demo
+    run, the first bin alone read 0.65 L0 where the next two read 1.08 and 0.93 L0. The
+    median of three bins follows the deposit, not that one column; on a sloped heap it reads
+    the height at x = d, within d of the wall value. With ``p_F`` the profile is that of the
+    particle domains: an MPM particle squeezed into a column off the wall is stretched
+    across the strip it came from, and its domain covers the bins its point does not
+    (benchmarks/results/deposit_height.md).
 
     Returns
     -------
