@@ -162,3 +162,23 @@ def stress_update_against_twin(s, seed, n=4000):
     got = stress.copy()
     _core.stress_update(got, L, hoop, rho, s)
     return got, expect, stress, L, hoop, rho
+
+
+CPDI_FIELDS = ("x", "v", "stress", "mass", "vol0", "J", "C", "F")
+
+
+def cpdi_twin_errors(c_sim, twin, order, steps=8):
+    """Run ``steps`` CPDI steps of the C loop ``c_sim`` and of the numpy twin
+    (mpm/_reference.py ``cpdi_step``) from ``twin``'s state, both in step order ``order``;
+    return each particle field's largest difference over its largest value."""
+    from mpm import _reference as ref
+    from mpm.solver import ORDER_CODES
+    for s in (c_sim, twin):
+        s.settings["step_order"] = ORDER_CODES[order]
+    pt, settings, t = twin.particles.as_tuple(), twin.settings, 0.0
+    c_sim.advance(steps)
+    for _ in range(steps):
+        pt = ref.cpdi_step(pt, settings, t)
+        t += twin.dt
+    return {field: float(np.abs(getattr(c_sim.particles, field) - pt[k]).max())
+            / max(float(np.abs(pt[k]).max()), 1e-300) for k, field in enumerate(CPDI_FIELDS)}

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from helpers import assert_free_fall, assert_shape_selectable, bar_period, launch_pulse, pulse_speed
+from helpers import assert_free_fall, assert_shape_selectable, bar_period, cpdi_twin_errors, launch_pulse, pulse_speed
 from mpm import Particles, Simulation, _core, block, case_from_dict, make_grid
 from mpm import _reference as ref
 from mpm.config import CPDI_MAX_ASPECT, CaseError, Material
@@ -253,20 +253,10 @@ def test_step_loop_equals_its_numpy_twin(order, threads, sort_every):
     sorted every 3 steps on two threads) against eight steps of the twin mpm/_reference.py
     cpdi_step (USL: the modified update): the same to 1e-10 of each field's largest value,
     test_step_orders.py's bound (the nodal sums are added in another order)."""
-    from mpm.solver import ORDER_CODES
-    c_sim = _kernel_sim(threads, sort_every, spread=0.3)
-    twin = _kernel_sim(spread=0.3)
-    for sim in (c_sim, twin):
-        sim.settings["step_order"] = ORDER_CODES[order]
-    pt, settings, t = twin.particles.as_tuple(), twin.settings, 0.0
-    c_sim.advance(8)
-    for _ in range(8):
-        pt = ref.cpdi_step(pt, settings, t)
-        t += twin.dt
-    for k, field in enumerate(("x", "v", "stress", "mass", "vol0", "J", "C", "F")):
-        got, want = getattr(c_sim.particles, field), pt[k]
-        scale = max(float(np.abs(want).max()), 1e-300)
-        assert float(np.abs(got - want).max()) <= 1e-10 * scale, field
+    errors = cpdi_twin_errors(_kernel_sim(threads, sort_every, spread=0.3),
+                              _kernel_sim(spread=0.3), order)
+    for field, err in errors.items():
+        assert err <= 1e-10, field
 
 
 # ---- the solver ----------------------------------------------------------------------------

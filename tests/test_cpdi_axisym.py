@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from helpers import cpdi_twin_errors
 from mpm import Particles, Simulation, _core, block, case_from_dict, make_grid
 from mpm import _reference as ref
 from mpm.config import CPDI_MAX_ASPECT, Material
@@ -335,25 +336,13 @@ def test_step_loop_equals_its_numpy_twin_in_rz(order):
     twin cpdi_step (the r-z hoop terms and weights, USL's modified update, MUSL's and USF's
     phases): the same to 2e-14 of each field's largest value (measured 1.4e-15 / 1.8e-15 /
     2.2e-15 for USL / MUSL / USF: the nodal sums added in another order)."""
-    from mpm.solver import ORDER_CODES
-
     def sim(**kw):
         p = _axis_cloud(seed=31, n=400)
         p.x[:, 1] -= 0.045                                  # the lowest within reach of the base
         return _sim(p, base="coulomb", base_friction=0.4, **kw)
 
-    c_sim, twin = sim(threads=2, sort_every=3), sim()
-    for s in (c_sim, twin):
-        s.settings["step_order"] = ORDER_CODES[order]
-    pt, settings, t = twin.particles.as_tuple(), twin.settings, 0.0
-    c_sim.advance(8)
-    for _ in range(8):
-        pt = ref.cpdi_step(pt, settings, t)
-        t += twin.dt
-    worst = 0.0
-    for k, field in enumerate(("x", "v", "stress", "mass", "vol0", "J", "C", "F")):
-        got, want = getattr(c_sim.particles, field), pt[k]
-        err = float(np.abs(got - want).max()) / max(float(np.abs(want).max()), 1e-300)
-        worst = max(worst, err)
+    errors = cpdi_twin_errors(sim(threads=2, sort_every=3), sim(), order)
+    worst = max(errors.values())
+    for field, err in errors.items():
         assert err <= 2e-14, field
     print(f"{order}: largest relative difference {worst:.1e}")
