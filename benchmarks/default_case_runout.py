@@ -57,17 +57,28 @@ def main(argv=None) -> int:
     parser.add_argument("--geometry", default="plane", choices=("plane", "axisym"))
     parser.add_argument("--shape", default=None,
                         help="solver.shape values (linear, quadratic, gimp, cpdi); default: the case's own")
+    parser.add_argument("--threads", type=int, default=1, help="solver.threads (default 1)")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue each run from its checkpoint in --out (the same case: the "
+                             "same --threads too), instead of starting over")
     parser.add_argument("--out", type=Path, default=Path("default_case_runout"))
     args = parser.parse_args(argv)
+    if args.threads < 1:
+        parser.error("--threads must be >= 1")
     shapes = args.shape.split(",") if args.shape else [None]
     for shape, rho_c, nu, cells in ((sh, r, float(n), int(c)) for sh in shapes
                                     for r in args.critical_density.split(",")
                                     for n in args.nu.split(",") for c in args.cells.split(",")):
         case = case_for(args.aspect, cells, nu, rho_c, args.geometry, shape)
+        if args.threads != 1:
+            record = case.to_dict()
+            record["solver"]["threads"] = args.threads
+            case = mpm.case_from_dict(record)
         tag = f"-{shape}" if shape else ""
         out = args.out / f"{args.geometry}-a{args.aspect}-c{cells}-nu{nu}-rc{rho_c}{tag}"
         t0 = time.perf_counter()
-        engines.run_mpm(case, out, force=True, progress=False)
+        engines.run_mpm(case, out, force=not args.resume, resume=True if args.resume else None,
+                        progress=False)
         m = json.loads((out / "metrics.json").read_text())
         print(json.dumps({"geometry": args.geometry, "aspect": args.aspect, "cells": cells, "nu": nu,
                           "critical_density": rho_c, "shape": case.solver.shape,
