@@ -40,7 +40,7 @@ def _spacing(metrics: dict, info: dict) -> float:
     return float(info["resolved"]["particle_spacing"])
 
 
-def bulk_volumes(run: Path, final, metrics: dict, info: dict) -> np.ndarray:
+def bulk_volumes(final, metrics: dict, info: dict) -> np.ndarray:
     """Each particle's or grain's volume at the bulk density, per metre of slab or per radian
     (the harness's rule: comparisons/finish.py ``mpm_grains`` / ``dem_grains``)."""
     if metrics["engine"] == "dem":
@@ -78,7 +78,7 @@ def measure(run: Path, grain_diameter: float | None) -> dict:
         d = metrics["grain_diameter"]
     else:
         d = grain_diameter or mpm_grain(info) or L0 / 20
-    front = profiles.grain_front(p_x, bulk_volumes(run, final, metrics, info),
+    front = profiles.grain_front(p_x, bulk_volumes(final, metrics, info),
                                  _spacing(metrics, info), d, geometry=metrics["geometry"],
                                  mass=mass)
     return row | {"grain": round((front - L0) / L0, 4), "d": d}

@@ -34,7 +34,7 @@ def cloud_measures(p_x, spacing, mass=None, p_F=None, *, grains=None) -> dict:
     :func:`comparisons.profiles.grain_front`, whose front is then the row's ``front``, and the
     height is read on bins of max(d, spacing); without it the connected front and bins of
     one spacing."""
-    width = None if grains is None else max(grains[1], spacing)
+    width = None if grains is None else profiles.grain_window(grains[1], spacing)
     front, height = profiles.front_and_wall_height(p_x, spacing, mass=mass, p_F=p_F,
                                                    bin_width=width)
     if grains is not None:
@@ -60,7 +60,7 @@ def law_metrics(p_x, spacing, series: dict, L0: float, H0: float, *, g: float | 
     ex = profiles.extract(p_x, spacing, mass=mass, p_F=p_F, volume=volume, grain=d,
                           geometry=geometry)
     front = ex.front if ex.front_grain is None else ex.front_grain
-    definition = (f"grain (windows of {max(d, spacing):.4g} m at least half as thick, main "
+    definition = (f"grain (windows of {profiles.grain_window(d, spacing):.4g} m at least half as thick, main "
                   f"mass linked within {ex.link:g} windows)" if grains is not None else
                   f"connected (neighbours within {ex.link:g} spacings of {spacing:.4g} m)")
     x, h = ex.profile

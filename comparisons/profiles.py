@@ -58,6 +58,7 @@ __all__ = [
     "main_mass",
     "connected_front",
     "percentile_front",
+    "grain_window",
     "grain_front",
     "surface_profile",
     "height_at_wall",
@@ -371,6 +372,13 @@ GRAIN_STEP = 16        # window centres per window width in grain_front
 QUARTER = 0.5 * np.pi
 
 
+def grain_window(grain, spacing):
+    """The grain-scale window l = max(grain, spacing) [m]: the width of :func:`grain_front`'s
+    windows and of the harness's H_inf bins, so that a cloud coarser than its grains is read
+    on its own spacing."""
+    return max(grain, spacing)
+
+
 def grain_front(p_x, volume, spacing, grain, *, geometry="plane", mass=None,
                 link=DEFAULT_LINK):
     """Grain-scale front: where the deposit, averaged over one grain, is half a grain thick.
@@ -425,7 +433,7 @@ def grain_front(p_x, volume, spacing, grain, *, geometry="plane", mass=None,
     if vol.shape != (p_x.shape[0],) or not np.all(np.isfinite(vol)) or np.any(vol < 0) \
             or not vol.sum() > 0:
         raise ValueError(f"volume must be ({p_x.shape[0]},) finite, >= 0 and not all zero")
-    ell = max(grain, spacing)
+    ell = grain_window(grain, spacing)
     weights = None if mass is None else _as_mass(mass, p_x.shape[0])
     mask = _main_mask(p_x, ell, link, weights)
     x, vol = p_x[mask, 0], vol[mask]
@@ -846,7 +854,7 @@ def extract(p_x, spacing, *, mass=None, geometry="plane", q=DEFAULT_PERCENTILE,
         raise ValueError("volume and grain go together (the grain-scale front needs both)")
     front_grain = None if volume is None else grain_front(
         p_x, volume, spacing, grain, geometry=geometry, mass=mass, link=link)
-    wall = (np.arange(WALL_BINS) + 0.5) * (spacing if grain is None else max(grain, spacing))
+    wall = (np.arange(WALL_BINS) + 0.5) * (spacing if grain is None else grain_window(grain, spacing))
     return Extraction(
         front=front,
         front_grain=front_grain,

@@ -124,7 +124,8 @@ def resolve_material(values: dict) -> dict:
         material = tomllib.loads(toml.read_text())["material"]
     except (tomllib.TOMLDecodeError, KeyError) as exc:
         raise CalibrationError("material.from", f"{toml} has no valid [material] section ({exc})") from None
-    digest = hashlib.sha256(record.read_bytes() + toml.read_bytes()).hexdigest()
+    record_bytes = record.read_bytes()
+    digest = hashlib.sha256(record_bytes + toml.read_bytes()).hexdigest()
     out = {k: v for k, v in material.items()}
     out.update({k: values[k] for k in ALLOWED_BESIDE_FROM if k in values and k != "diameter"})
     d = values.get("diameter")
@@ -132,7 +133,7 @@ def resolve_material(values: dict) -> dict:
                               and 0 < d < float("inf")):
         raise CalibrationError("material.diameter", f"must be a positive number of metres (got {d!r})")
     try:
-        rec = json.loads(record.read_text())
+        rec = json.loads(record_bytes)
         d_cal = float(rec["grains"]["diameter"])
         xi = float(material["xi"])
     except (ValueError, KeyError, TypeError) as exc:
