@@ -8,6 +8,9 @@ For each run directory (its ``final.npz``, ``metrics.json`` and ``run.json``) on
   mass within 1.5 particle spacings, plus half a spacing; ``runout_connected_norm``, or
   ``runout_norm`` of a run made before session 10);
 - ``p90``, ``p95``, ``p99``: the mass-weighted percentiles of x, as (x - L0) / L0;
+- ``H``: the run's own H_inf / L0 (``height_norm``, as extracted when it ran: on bins one
+  particle spacing wide before session 10); ``H_grain``: H_inf / L0 read again on bins one
+  grain wide (max(d, spacing)), the harness's rule since session 10;
 - ``grain``: the grain-scale front, the harness's runout since session 10
   (``comparisons.profiles.grain_front``): the far edge of the farthest window of width
   l = max(d, particle spacing) whose bulk thickness (volume at the bulk density / l) is at
@@ -81,7 +84,11 @@ def measure(run: Path, grain_diameter: float | None) -> dict:
     front = profiles.grain_front(p_x, bulk_volumes(final, metrics, info),
                                  _spacing(metrics, info), d, geometry=metrics["geometry"],
                                  mass=mass)
-    return row | {"grain": round((front - L0) / L0, 4), "d": d}
+    spacing = _spacing(metrics, info)
+    p_F = np.asarray(final["F"]) if "F" in final.files else None
+    _, height = profiles.front_and_wall_height(p_x, spacing, mass=mass, p_F=p_F,
+                                               bin_width=profiles.grain_window(d, spacing))
+    return row | {"grain": round((front - L0) / L0, 4), "H_grain": round(height / L0, 4), "d": d}
 
 
 def main(argv=None) -> int:
