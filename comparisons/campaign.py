@@ -13,6 +13,7 @@ A campaign file (TOML)::
     aspect = [0.55, 0.7]    # aliases: the `collapse run` flags (aspect, geometry, width, ...)
     engine = ["mpm", "dem"] # engine (default ["mpm"])
     solver.cfl = [0.5]      # or any section.key
+    dem.seed = [15485863, 32452843]   # a [dem] key varies the DEM runs only: realisations
     [[exclude]]             # optional: grid points to leave out (every key given matches)
     engine = "dem"
     [checks]                # tolerances = "file.toml" (relative to the campaign file),
@@ -21,7 +22,10 @@ A campaign file (TOML)::
                             # (comparisons.campaign_report.report_options)
 
 A run directory ``runs/<name>`` is named from the point's product values in product order
-(``mpm-plane-a0.55``). A run is skipped when its ``metrics.json`` exists and the ``case`` in its
+(``mpm-plane-a0.55``). A product key of the ``[dem]`` section (``dem.seed``: realisations of
+the same grains) multiplies the DEM points only; an MPM point neither repeats over it nor
+carries it in its name, and the verdicts compare it with the mean of the realisations
+(:func:`comparisons.verdicts.dem_ensemble`). A run is skipped when its ``metrics.json`` exists and the ``case`` in its
 ``run.json`` equals the newly resolved one; a run that fails leaves ``failed.json`` with its
 message and the others go on. Post-processing only reads run directories.
 """
@@ -55,7 +59,8 @@ CAMPAIGN_KEYS = ("name", "description")
 CHECK_KEYS = ("tolerances", "names")
 ENGINES = ("mpm", "dem")
 DEM_AT_ONCE = 1                        # LIGGGHTS runs in flight at once (one process each)
-NAME_PREFIX = {"engine": "", "geometry": "", "aspect": "a"}
+NAME_PREFIX = {"engine": "", "geometry": "", "aspect": "a", "dem.seed": "seed"}
+DEM_ONLY_SECTION = "dem"               # product keys of this section vary the DEM runs only
 
 
 class CampaignError(ValueError):
@@ -161,7 +166,26 @@ def _product(table) -> dict:
         if engine not in ENGINES:
             raise CampaignError(f"product.engine: {engine!r} is not an engine ({', '.join(ENGINES)})")
     product.setdefault("engine", ["mpm"])
+    dem_only = [k for k in product if _is_dem_only(k)]
+    if dem_only and "dem" not in product["engine"]:
+        raise CampaignError(f"product.{dem_only[0]}: a [dem] key varies the DEM runs only, "
+                            "and product.engine runs no DEM")
     return product
+
+
+def _is_dem_only(key: str) -> bool:
+    """A product key that sets a ``[dem]`` key: it varies the DEM points only."""
+    target = _product_target(key)
+    return target is not None and target[0] == DEM_ONLY_SECTION
+
+
+def _point_params(params: dict) -> dict:
+    """A grid point's own values: an MPM point drops the DEM-only keys (so it is one point,
+    not one per DEM realisation)."""
+    if params["engine"] == "dem":
+        return params
+    own = {k: v for k, v in params.items() if not _is_dem_only(k)}
+    return own if len(own) < len(params) else params
 
 
 def _value_tag(value) -> str:
@@ -247,10 +271,13 @@ def parse_campaign(data: dict, source: str = "<campaign>", root: Path | None = N
     excludes = _excludes(data.get("exclude", []), product)
     points, names = [], set()
     for values in itertools.product(*product.values()):
-        params = dict(zip(product, values))
-        if _excluded(params, excludes):
+        full = dict(zip(product, values))
+        if _excluded(full, excludes):
             continue
+        params = _point_params(full)
         name = run_name(params)
+        if name in names and params is not full:
+            continue                   # the same MPM point again, for another DEM realisation
         if name in names:
             raise CampaignError(f"product: two grid points share the run name {name!r}")
         names.add(name)

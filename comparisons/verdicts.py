@@ -15,7 +15,10 @@ one row per run it applies to, with a verdict:
 
 Reference laws: :data:`REFERENCE_LAWS` (``lube2005`` plane, ``lube2004`` axisymmetric). MPM
 and DEM runs are paired by geometry and aspect ratio within :data:`PAIR_ASPECT_RTOL`; the
-closest DEM run in aspect ratio is the partner. Profiles are compared on nondimensional axes
+closest DEM run in aspect ratio is the partner, and with it every DEM run of the same case
+but another seed (its realisations, :func:`dem_ensemble`): the pair checks compare the MPM
+run with their mean runout, mean H_inf and mean profile, and say how many and their standard
+deviation. A single DEM run is its own ensemble. Profiles are compared on nondimensional axes
 (x / L0, h / L0 of each run), so a DEM column a tenth the size of the MPM one compares fine.
 """
 
@@ -28,6 +31,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from comparisons import align
@@ -46,6 +50,7 @@ __all__ = [
     "load_tolerances",
     "reference_law",
     "dem_partner",
+    "dem_ensemble",
     "evaluate",
     "format_table",
     "check_main",
@@ -245,34 +250,78 @@ def dem_partner(run, runs):
     return best, ""
 
 
+def _case_without_seed(run):
+    """A DEM run's resolved case (``run.json`` case) without ``dem.seed``, or None."""
+    case = run.info.get("case") if isinstance(run.info, dict) else None
+    if not isinstance(case, dict):
+        return None
+    case = {k: (dict(v) if isinstance(v, dict) else v) for k, v in case.items()}
+    if isinstance(case.get("dem"), dict):
+        case["dem"].pop("seed", None)
+    return case
+
+
+def dem_ensemble(run, runs):
+    """The DEM realisations paired with MPM ``run``: ``(list of runs, why not)``.
+
+    The partner (:func:`dem_partner`) and every other DEM run of ``runs`` whose resolved case
+    (``run.json`` case) is the partner's but for ``dem.seed``: the same column and grains
+    inserted with another random seed, whose spread is the DEM's own scatter (at a = 0.7
+    the grain-scale runouts of four seeds span 0.753-0.925, docs/known-limits.md). A partner
+    without a recorded case is an ensemble of one.
+    """
+    partner, why = dem_partner(run, runs)
+    if partner is None:
+        return [], why
+    key = _case_without_seed(partner)
+    if key is None:
+        return [partner], ""
+    others = [r for r in runs if r is not partner and r.engine == "dem"
+              and r.geometry == partner.geometry and _case_without_seed(r) == key]
+    return [partner] + others, ""
+
+
+def _ensemble_note(dems, values, fmt="{:.3f}"):
+    """``DEM 0.925`` for one run; ``DEM mean 0.834 of 4 seeds (sd 0.071)`` for several."""
+    if len(dems) == 1:
+        return "DEM " + fmt.format(values[0])
+    sd = pd.Series(values, dtype=float).std(ddof=1)
+    return (f"DEM mean {fmt.format(sum(values) / len(values))} of {len(dems)} seeds "
+            f"(sd {fmt.format(sd)})")
+
+
 def _pair_check(measure):
     def check(runs, tol):
         rows = []
         for run in runs:
             if run.engine != "mpm":
                 continue
-            dem, why = dem_partner(run, runs)
-            if dem is None:
+            dems, why = dem_ensemble(run, runs)
+            if not dems:
                 rows.append(_na(tol, run, why))
                 continue
-            value, note = measure(run, dem)
-            rows.append(_row(tol, run, value, f"{note} ({dem.path})"))
+            value, note = measure(run, dems)
+            paths = ", ".join(str(d.path) for d in dems)
+            rows.append(_row(tol, run, value, f"{note} ({paths})"))
         return rows
 
     return check
 
 
-def _pair_runout(mpm, dem):
-    r_m, r_d = mpm.metric("runout_norm"), dem.metric("runout_norm")
-    return _rel(r_m, r_d), f"runout_norm {r_m:.3f} vs DEM {r_d:.3f}"
+def _pair_metric(name):
+    """|mean over the DEM realisations / MPM - 1| of a metric (runout_norm, height_norm)."""
+    def measure(mpm, dems):
+        m = mpm.metric(name)
+        values = [d.metric(name) for d in dems]
+        return _rel(m, sum(values) / len(values)), f"{name} {m:.3f} vs {_ensemble_note(dems, values)}"
+
+    return measure
 
 
-def _pair_height(mpm, dem):
-    """mpm_vs_dem_height: H_inf of the pair (height_norm = H_inf / L0 of each run, the
-    profile's median next to the wall: the MPM's from its particle domains, the DEM's from
-    its grains, :mod:`comparisons.profiles`)."""
-    h_m, h_d = mpm.metric("height_norm"), dem.metric("height_norm")
-    return _rel(h_m, h_d), f"height_norm {h_m:.3f} vs DEM {h_d:.3f}"
+_pair_runout = _pair_metric("runout_norm")
+#: mpm_vs_dem_height: H_inf of the pair (height_norm = H_inf / L0 of each run, the profile's
+#: reading next to the wall on bins a grain wide: :mod:`comparisons.profiles`).
+_pair_height = _pair_metric("height_norm")
 
 
 def _run_profile(run):
@@ -281,10 +330,26 @@ def _run_profile(run):
                                 run.L0)
 
 
-def _pair_profile(mpm, dem):
-    mean, peak = align.profile_distance(_run_profile(mpm), _run_profile(dem),
+def mean_profile(profiles):
+    """The mean of nondimensional profiles ``(x, h)``: on a regular grid from the smallest
+    first x to the largest last x at the finest step of any, each read as 0 beyond its own
+    front (:func:`comparisons.align.resample_profile`). One profile is returned as it is."""
+    if len(profiles) == 1:
+        return profiles[0]
+    xs = [np.asarray(x, dtype=float) for x, _ in profiles]
+    dx = min(float(np.diff(x).min()) for x in xs)
+    lo, hi = min(x[0] for x in xs), max(x[-1] for x in xs)
+    grid = np.linspace(lo, hi, max(int(np.ceil((hi - lo) / dx - 1e-9)) + 1, 2))
+    heights = [align.resample_profile(prof, grid) for prof in profiles]
+    return grid, sum(heights) / len(heights)
+
+
+def _pair_profile(mpm, dems):
+    profiles = [_run_profile(d) for d in dems]
+    mean, peak = align.profile_distance(_run_profile(mpm), mean_profile(profiles),
                                         mpm.aspect_ratio)
-    return mean, f"mean |dh| / H0 {mean:.3f} (max {peak:.3f})"
+    what = "the DEM profile" if len(dems) == 1 else f"the mean of {len(dems)} DEM profiles"
+    return mean, f"mean |dh| / H0 {mean:.3f} (max {peak:.3f}) against {what}"
 
 
 def _each_run(measure):

@@ -57,13 +57,18 @@ def test_default_campaign_product():
     c = load_campaign()
     names = [p.name for p in c.points]
     aspects = ("0.55", "0.7", "1.4", "2.7")
-    expected = [f"{e}-{g}-a{a}" for e in ("mpm", "dem") for g in ("plane", "axisym") for a in aspects]
+    seeds = (15485863, 32452843, 49979687)      # three DEM realisations, one MPM run
+    expected = ([f"mpm-{g}-a{a}" for g in ("plane", "axisym") for a in aspects]
+                + [f"dem-{g}-a{a}-seed{s}" for g in ("plane", "axisym") for a in aspects
+                   for s in seeds])
     assert sorted(names) == sorted(expected)
     for p in c.points:
         assert p.sections["base"]["condition"] == "no-slip"
         assert p.sections["column"]["width"] == (0.1 if p.engine == "mpm" else 0.05)
         axisym_dem = p.engine == "dem" and p.params["geometry"] == "axisym"
         assert p.sections.get("dem", {}).get("diameter") == (0.005 if axisym_dem else None)
+        assert p.sections.get("dem", {}).get("seed") == (
+            p.params["dem.seed"] if p.engine == "dem" else None)
         assert p.sections["domain"]["cells_per_width"] == 16
     assert c.tolerances is None and c.check_names is None
 
