@@ -130,16 +130,17 @@ def grid_update(g_node, s, t=0.0):
     m = g[..., 0]
     has = m > 0
     ms = np.where(has, m, 1.0)
-    vx0, vy0 = g[..., 1] / ms, g[..., 2] / ms
+    tol = 1e-9 * h
+    on_mirror = X <= s["x_lo"] + tol   # its own mirror: no normal FLIP increment (grid.c 6.)
+    vx0, vy0 = np.where(on_mirror, 0.0, g[..., 1] / ms), g[..., 2] / ms
     relax = 1.0 / (1.0 + dt * s["damping"])
     alpha = s.get("local_damping", 0.0)        # Cundall: f - alpha |f| sign(v_old)
     fx = g[..., 3] - alpha * np.abs(g[..., 3]) * np.sign(vx0)
     fy = g[..., 4] - alpha * np.abs(g[..., 4]) * np.sign(vy0)
     vx = (vx0 + dt * fx / ms) * relax
     vy = (vy0 + dt * fy / ms) * relax
-    tol = 1e-9 * h
     gate_y = s["gate_y0"] + s["gate_speed"] * t
-    vx = np.where(X <= s["x_lo"] + tol, 0.0, vx)
+    vx = np.where(on_mirror, 0.0, vx)
     vx = np.where((X >= s["x_hi"] - tol) & (vx > 0), 0.0, vx)
     vx = np.where((X >= s["gate_x"] - tol) & (Y >= gate_y - tol) & (vx > 0), 0.0, vx)
     vy = np.where((Y >= s["y_hi"] - tol) & (vy > 0), 0.0, vy)

@@ -30,6 +30,13 @@
  *    contact removes times its mass plus the images' push (base_image_impulse), clipped at
  *    zero. With the base row's normal speed alone a sliding block decelerated at 0.20 g for
  *    mu = 0.30 (quadratic, h = 0.01 to 0.0025); it now follows v0 - mu g t (tests/test_walls.py).
+ * 6. The node column on the symmetry plane / axis is its own mirror: with the image the fold
+ *    stands for, its normal momentum is zero before the update as after it, so its FLIP
+ *    increment v_new - v_old is zero in x. The fold adds the images to the nodes off the plane
+ *    only (k >= 1), so this column holds the real particles' momentum alone; taking its v_old
+ *    from that (as before session 11) made the wall take the first particle column's normal
+ *    velocity out at every step (a stress-free column near the wall braked to rest while the
+ *    next one flew on: the strip at the symmetry wall, docs/known-limits.md).
  * The boxed form does all of this inside a region r (the active box grown by its mirror
  * images, mpm_region_with_mirrors): every node outside r is zero and stays zero.
  */
@@ -181,12 +188,13 @@ void mpm_grid_update_boxed(const mpm_grid *g, const mpm_bc *bc, double *g_node, 
                 continue;
             }
             const double x = g->ox + i * g->h;
-            const double vx0 = node[1] / m, vy0 = node[2] / m;
+            const int on_mirror = x <= bc->x_lo + tol; /* the symmetry plane / axis (6.) */
+            const double vx0 = on_mirror ? 0.0 : node[1] / m, vy0 = node[2] / m;
             const double fx = local_damping_force(node[3], vx0, bc->local_damping);
             const double fy = local_damping_force(node[4], vy0, bc->local_damping);
             double vx = (vx0 + dt * fx / m) * relax;
             double vy = (vy0 + dt * fy / m) * relax, vy_removed = 0.0;
-            if (x <= bc->x_lo + tol) vx = 0.0;
+            if (on_mirror) vx = 0.0;
             if (x >= bc->x_hi - tol && vx > 0.0) vx = 0.0;
             if (x >= bc->gate_x - tol && y >= bc->gate_y - tol && vx > 0.0) vx = 0.0;
             if (y >= bc->y_hi - tol && vy > 0.0) vy = 0.0;
