@@ -28,7 +28,9 @@ from comparisons.verdicts import evaluate
 
 pytestmark = [pytest.mark.slow, pytest.mark.liggghts]
 
-RUNS = ("mpm-plane-a0.7", "mpm-plane-a1.4", "dem-plane-a0.7", "dem-plane-a1.4")
+SEEDS = (15485863, 32452843, 49979687)     # ci.toml's dem.seed: three DEM realisations
+RUNS = ("mpm-plane-a0.7", "mpm-plane-a1.4",
+        *(f"dem-plane-a{a}-seed{s}" for a in ("0.7", "1.4") for s in SEEDS))
 
 
 def _fails(reason):
@@ -38,27 +40,27 @@ def _fails(reason):
 # (check, run) -> None (asserted to pass) or the mark of a verdict that fails today, with its
 # numbers. To edit after a change: run the ci campaign, `collapse check DIR`, and per row set
 # None (pass) or _fails("<the row's note>: <value> against <threshold>").
-# Numbers of 2026-12-17, session 10 (`python -m comparisons.baseline --write --out DIR`, then
+# Numbers of 2026-12-17, session 11 (`python -m comparisons.baseline --write --out DIR`, then
 # `collapse check DIR`): the MPM with the DEM grains' calibrated material (mu_s 0.50), pure FLIP
-# (no numerical viscosity in the comparison cases), its profile and H_inf from the particle
-# domains on bins one grain wide; the DEM on its glued-grain base; the runout of both the
-# grain-scale front (session 10; the connected front gave 0.835 and 1.868 for the MPM, 0.925
-# and 1.867 for the DEM).
+# (no numerical viscosity in the comparison cases), the symmetry plane without the FLIP brake
+# on its first particle column (mpm/src/grid.c 6.), its profile and H_inf from the particle
+# domains on bins one grain wide; the DEM on its glued-grain base in three realisations
+# (ci.toml dem.seed), the MPM compared with their mean; the runout of both the grain-scale
+# front. Before the ensemble the a = 0.7 runout failed against the first seed alone (0.828 vs
+# 0.925, -10.4 %).
 EXPECTED = {
-    ("mpm_vs_law_runout", "mpm-plane-a0.7"): None,     # 0.828 vs 0.825: +0.4 % (25 %)
-    ("mpm_vs_law_runout", "mpm-plane-a1.4"): None,     # 1.900 vs 1.688: +13 %
+    ("mpm_vs_law_runout", "mpm-plane-a0.7"): None,     # 0.825 vs 0.825: +0.0 % (25 %)
+    ("mpm_vs_law_runout", "mpm-plane-a1.4"): None,     # 1.828 vs 1.688: +8.3 %
     ("mpm_vs_law_height", "mpm-plane-a0.7"): None,
-    ("mpm_vs_law_height", "mpm-plane-a1.4"): None,     # 1.067 vs 1.146: -6.9 % (20 %)
-    ("dem_vs_law_runout", "dem-plane-a0.7"): None,     # 0.925 vs 0.858: +7.7 %
-    ("dem_vs_law_runout", "dem-plane-a1.4"): None,     # 1.831 vs 1.681: +8.9 % (25 %)
-    ("mpm_vs_dem_runout", "mpm-plane-a0.7"): _fails(
-        "the MPM's a = 0.7 runout is 10.4 % short of the DEM's (0.828 vs 0.925, grain-scale "
-        "fronts; 0.104 against 0.10); by the connected front it was -9.6 %"),
-    ("mpm_vs_dem_runout", "mpm-plane-a1.4"): None,     # 1.900 vs 1.831: +3.8 %
-    ("mpm_vs_dem_height", "mpm-plane-a0.7"): None,     # 0.687 vs 0.723: -4.9 % (10 %)
-    ("mpm_vs_dem_height", "mpm-plane-a1.4"): None,     # 1.067 vs 1.056: +1.0 % (10 %)
-    ("mpm_vs_dem_profile", "mpm-plane-a0.7"): None,    # 0.039 (0.05)
-    ("mpm_vs_dem_profile", "mpm-plane-a1.4"): None,    # 0.026 (0.05)
+    ("mpm_vs_law_height", "mpm-plane-a1.4"): None,     # 0.976 vs 1.146: -14.9 % (20 %)
+    **{("dem_vs_law_runout", f"dem-plane-a{a}-seed{s}"): None  # 0.753-0.925 vs 0.858-0.862
+       for a in ("0.7", "1.4") for s in SEEDS},          # and 1.734-1.831 vs 1.681-1.685
+    ("mpm_vs_dem_runout", "mpm-plane-a0.7"): None,     # 0.825 vs mean 0.834 (sd 0.086): -1.1 %
+    ("mpm_vs_dem_runout", "mpm-plane-a1.4"): None,     # 1.828 vs mean 1.786 (sd 0.049): +2.3 %
+    ("mpm_vs_dem_height", "mpm-plane-a0.7"): None,     # 0.687 vs mean 0.710: -3.2 % (10 %)
+    ("mpm_vs_dem_height", "mpm-plane-a1.4"): None,     # 0.976 vs mean 1.060: -7.9 % (10 %)
+    ("mpm_vs_dem_profile", "mpm-plane-a0.7"): None,    # 0.037 (0.05)
+    ("mpm_vs_dem_profile", "mpm-plane-a1.4"): None,    # 0.029 (0.05)
     **{(check, run): None for check in ("mass_conservation", "stopped", "inside_domain")
        for run in RUNS},
 }
