@@ -7,12 +7,16 @@ runout and H_inf move < 5 % from 16 to 32 cells and < 3 % from 32 to 64. What fa
 a strict xfail whose reason gives the measured numbers; the thresholds are the goals, never
 widened.
 
-Measured 2026-12-17 (one thread; two threads change only round-off), the runout as the
-harness reads it since session 10, the grain-scale front (comparisons/profiles.py
-grain_front, d = L0 / 20): 0.828 / 0.866 / 0.884 (+4.3 %, +2.1 % of the finer value);
-H_inf 0.687 / 0.703 / 0.703. The connected front of the same runs, the runout before,
-0.835 / 0.871 / 0.923, moved 5.6 % from 32 to 64 cells: it follows a film thinner than a
-grain that refinement resolves (benchmarks/results/convergence.md, sessions 9 and 10).
+Measured 2026-12-17, session 11 (two threads; `python benchmarks/case_variant.py plane 0.7 N
+OUT solver.threads=2`), the runout as the harness reads it since session 10, the grain-scale
+front (comparisons/profiles.py grain_front, d = L0 / 20): 0.825 / 0.913 / 0.922 (+9.6 %,
++1.0 % of the finer value); H_inf 0.687 / 0.703 / 0.703 (+2.3 %, 0.0 %). The 16 -> 32 runout
+misses its goal: a strict xfail below. Before the symmetry plane's FLIP fix of session 11
+(mpm/src/grid.c 6.; the wall braked the first particle column) the same runs read 0.828 /
+0.866 / 0.884 (+4.3 %, +2.1 %): the brake slowed the spreading layer more at 32 and 64 cells
+than at 16. At 16 cells with 2 x 2 particles a layer d / 2 thick is 0.8 particle spacings, so
+the tip that the grain front reads is under-resolved there (benchmarks/results/convergence.md,
+sessions 10 and 11).
 """
 import json
 
@@ -47,7 +51,11 @@ def _change(rows, pair, key):
     return abs(fine - coarse) / fine
 
 
-@pytest.mark.parametrize("pair", [(16, 32), (32, 64)], ids=["16-32", "32-64"])
+@pytest.mark.parametrize("pair", [
+    pytest.param((16, 32), id="16-32", marks=pytest.mark.xfail(strict=True, reason=(
+        "the a = 0.7 runout moves +9.6 % from 16 to 32 cells (0.825 -> 0.913, grain-scale "
+        "fronts; goal 5 %): 16 cells at 2 x 2 particles under-resolve the tip"))),
+    pytest.param((32, 64), id="32-64")])
 def test_runout_converges(rows, pair):
     change = _change(rows, pair, "runout")
     print(f"runout {pair[0]} -> {pair[1]} cells: {change:.1%} (goal {GOAL[pair]:.0%})")
