@@ -57,10 +57,11 @@ def test_default_campaign_product():
     c = load_campaign()
     names = [p.name for p in c.points]
     aspects = ("0.55", "0.7", "1.4", "2.7")
-    seeds = (15485863, 32452843, 49979687)      # three DEM realisations, one MPM run
+    seeds = (15485863, 32452843, 49979687)      # DEM realisations, one MPM run
+    one_seed = {("plane", "1.4"), ("plane", "2.7")}   # the costly slabs: the first seed only
     expected = ([f"mpm-{g}-a{a}" for g in ("plane", "axisym") for a in aspects]
                 + [f"dem-{g}-a{a}-seed{s}" for g in ("plane", "axisym") for a in aspects
-                   for s in seeds])
+                   for s in (seeds[:1] if (g, a) in one_seed else seeds)])
     assert sorted(names) == sorted(expected)
     for p in c.points:
         assert p.sections["base"]["condition"] == "no-slip"
