@@ -119,7 +119,9 @@ class Plan:
     the stopped or the moving side of its layer's bracket (0.5 deg), or a steady low-I point
     of mu(I) (20 d at 28.5, 30 d at 28 deg). Chosen from a search on LIGGGHTS 3.8.0 (the
     runs left out, each redundant: 10 d 31.5 still moving; 15 d 29, 29.5, 30 moving; 30 d
-    26 stopped, 27.5 moving; see data/README.md)."""
+    26 stopped, 27.5 moving; see data/README.md). An entry may carry a fourth element, its
+    own development time after the tilt (in sqrt(d/g), instead of ``hstop_t_develop``): a deep
+    layer just above its stop decelerates for longer than a thin one (`DEEP_HSTOP_LAYERS`)."""
     t_preflow: float = 100.0
     hstop_t_develop: float = 200.0
     hstop_t_measure: float = 40.0
@@ -130,12 +132,37 @@ class Plan:
         main = [ChuteConfig(grains=grains, theta_deg=float(a), depth=self.depth, length=self.length,
                             width=self.width, t_develop=self.t_develop, t_measure=self.t_measure,
                             n_snapshots=self.n_snapshots, seed=self.seed) for a in self.angles_deg]
-        return main + [
-            ChuteConfig(grains=grains, theta_deg=float(a), depth=float(depth), length=self.length,
-                        width=self.width, t_develop=self.hstop_t_develop,
-                        t_measure=self.hstop_t_measure, n_snapshots=self.hstop_n_snapshots,
-                        seed=self.seed, preflow_deg=float(pre), t_preflow=self.t_preflow)
-            for depth, pre, angles in self.hstop_layers for a in angles]
+        out = list(main)
+        for k, layer in enumerate(self.hstop_layers):
+            if len(layer) not in (3, 4):
+                raise ValueError(f"plan.hstop_layers[{k}] = {layer!r}: must be (depth, pre-flow angle, "
+                                 "angles) or (depth, pre-flow angle, angles, t_develop)")
+            depth, pre, angles = layer[:3]
+            t_develop = float(layer[3]) if len(layer) == 4 else self.hstop_t_develop
+            out += [ChuteConfig(grains=grains, theta_deg=float(a), depth=float(depth), length=self.length,
+                                width=self.width, t_develop=t_develop,
+                                t_measure=self.hstop_t_measure, n_snapshots=self.hstop_n_snapshots,
+                                seed=self.seed, preflow_deg=float(pre), t_preflow=self.t_preflow)
+                    for a in angles]
+        return out
+
+
+DEEP_HSTOP_LAYERS = ((30.0, 29.5, (26.75,)), (40.0, 29.0, (25.5, 25.75)), (60.0, 29.0, (24.75, 25.0)))
+"""The deeper h_stop layers of `deep_plan` (``calibrate --deep-hstop``), in ``hstop_layers``'
+form, each bracket 0.25 deg wide with the plan's protocol (100 of pre-flow, 200 + 40 after
+the tilt). The 30 d entry adds one angle to the 30 d layer of `Plan` (same settle and
+pre-flow), narrowing its bracket from 0.5 deg to 0.25 deg. Measured on the default grains
+(LIGGGHTS 3.8.0, 6 d x 3 d, 2026-12-17): 40 d (784 flowing grains, 108-153 s a flow) stopped
+at 25.5, still moving at 25.75, 26.0, 26.25, 26.5, 26.75; 60 d (1178 grains, 196-248 s)
+stopped at 24.75, still moving at 25.0 (data/README.md). They do not reach a deep limit: the
+stopping angle still falls ~0.1 deg per d from 30 to 60 d, so they lower mu_s without
+pinning it."""
+
+
+def deep_plan(plan: Plan | None = None) -> Plan:
+    """``plan`` (default `Plan`) with DEEP_HSTOP_LAYERS added to its h_stop layers."""
+    plan = plan or Plan()
+    return dataclasses.replace(plan, hstop_layers=tuple(plan.hstop_layers) + DEEP_HSTOP_LAYERS)
 
 
 @dataclass(frozen=True)

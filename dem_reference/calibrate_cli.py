@@ -2,6 +2,8 @@
 ``collapse calibrate``): parse, call `calibrate.calibrate`, print the directory.
 
 ``--shear`` adds the plane shears at imposed pressure (`calibrate.ShearPlan`) to the fit.
+``--deep-hstop`` adds the deeper h_stop layers (30 d re-bracketed, 40 d, 60 d:
+`calibrate.deep_plan`) to the default plan; like ``--shear`` it writes its own directory.
 ``--check`` reruns every chute flow from nothing into ``--out`` (default a fresh directory
 ``calibration-check``) and exits 1 when a fitted value of the shipped calibration is not
 reproduced within `calibrate.CHECK_SIGMAS` combined standard errors. Bad input exits 2.
@@ -14,7 +16,7 @@ import sys
 import tomllib
 from pathlib import Path
 
-from .calibrate import DEFAULT_DIR, ShearPlan, calibrate, compare
+from .calibrate import DEFAULT_DIR, ShearPlan, calibrate, compare, deep_plan
 from .log import LiggghtsError
 from .run import _GRAIN_KEYS
 from .runner import LiggghtsNotFound
@@ -32,6 +34,9 @@ def add_parser(sub):
     cal.add_argument("--shear", action="store_true", help="also run the plane shears at imposed "
                      "pressure (calibrate.ShearPlan, I ~ 0.3-0.8) and fit them with the chute flows "
                      "(default --out: calibration-shear)")
+    cal.add_argument("--deep-hstop", action="store_true", help="also run the deeper h_stop layers "
+                     "(calibrate.DEEP_HSTOP_LAYERS: 30 d to 0.25 deg, 40 d, 60 d) and fit h_stop and mu_s "
+                     "with them (default --out: calibration-deep)")
     cal.add_argument("--jobs", type=int, default=1, help="chute flows side by side (default 1)")
     cal.add_argument("--force", action="store_true", help="rerun every chute flow")
     cal.add_argument("--binary", help="LIGGGHTS binary (default $LIGGGHTS_BIN or /usr/bin/liggghts)")
@@ -59,10 +64,15 @@ def main(args, argv=None) -> int:
         print("error: --shear: --check reruns the shipped calibration, which has no shear points; "
               "drop one of them", file=sys.stderr)
         return 2
+    if args.deep_hstop and args.check:
+        print("error: --deep-hstop: --check reruns the shipped calibration, whose plan has no deeper "
+              "h_stop layers; drop one of them", file=sys.stderr)
+        return 2
     if args.out is not None:
         out = args.out
-    elif args.shear:
-        out = Path("calibration-shear" if args.case is None else f"calibration-shear-{args.case.stem}")
+    elif args.shear or args.deep_hstop:
+        stem = "-".join(n for n, on in (("shear", args.shear), ("deep", args.deep_hstop)) if on)
+        out = Path(f"calibration-{stem}" if args.case is None else f"calibration-{stem}-{args.case.stem}")
     elif args.check:
         out = Path("calibration-check")
     elif args.case is None:
@@ -83,7 +93,8 @@ def main(args, argv=None) -> int:
         return 2
     command = shlex.join(sys.argv if argv is None else ["calibrate", *argv])
     try:
-        done = calibrate(grains, out, jobs=args.jobs, binary=args.binary,
+        done = calibrate(grains, out, deep_plan() if args.deep_hstop else None, jobs=args.jobs,
+                         binary=args.binary,
                          force=args.force or args.check, command=command,
                          shear_plan=ShearPlan() if args.shear else None,
                          progress=lambda line: print(line, file=sys.stderr, flush=True))

@@ -458,3 +458,86 @@ def test_linear_points_write_the_mpm_form_at_an_allowed_I_0(tmp_path):
     tol = 3 * np.hypot(0.32 * 0.004, fit["mu_s_stop"]["tan_1_err"])
     assert np.all(np.abs(law - [p["mu"] for p in pts]) < tol), (law, tol)
     assert "chosen in the allowed" in (out / "material.toml").read_text()
+
+
+# -- the deeper h_stop layers (calibrate --deep-hstop) -----------------------------------------
+def test_deep_plan_adds_the_deeper_layers_with_the_plans_protocol():
+    """`deep_plan` keeps every flow of the plan and adds DEEP_HSTOP_LAYERS' with the same
+    protocol; the added 30 d angle starts from the plan's 30 d settle and pre-flow (one cache
+    entry each), so only its own flow runs."""
+    from dem_reference.calibrate import DEEP_HSTOP_LAYERS, deep_plan
+    from dem_reference.chute import chute_keys, preflow_key
+    from dem_reference.config import GrainSet
+    plan, deep = Plan(), deep_plan()
+    base, more = plan.chutes(GrainSet()), deep.chutes(GrainSet())
+    assert more[:len(base)] == base
+    added = more[len(base):]
+    layers = [(layer[0], layer[1], a, layer[3] if len(layer) == 4 else plan.hstop_t_develop)
+              for layer in DEEP_HSTOP_LAYERS for a in layer[2]]
+    assert [(c.depth, c.preflow_deg, c.theta_deg, c.t_develop) for c in added] == layers
+    for c in added:
+        assert (c.t_measure, c.t_preflow, c.length, c.width) == (
+            plan.hstop_t_measure, plan.t_preflow, plan.length, plan.width)
+    old30 = next(c for c in base if c.depth == 30.0 and c.preflow_deg is not None)
+    new30 = next(c for c in added if c.depth == 30.0)
+    s_old, s_new = chute_keys(old30, "v")[0], chute_keys(new30, "v")[0]
+    assert s_old == s_new and preflow_key(old30, s_old, "v") == preflow_key(new30, s_new, "v")
+    assert chute_keys(old30, "v")[1] != chute_keys(new30, "v")[1]
+
+
+def test_an_h_stop_layer_may_carry_its_own_development_time():
+    """A fourth element of an ``hstop_layers`` entry sets that layer's t_develop (and so its
+    flow's steps and cache key, not its settle or pre-flow); other lengths are refused."""
+    from dem_reference.chute import chute_keys, preflow_key
+    from dem_reference.config import GrainSet
+    short, long_ = (Plan(angles_deg=(29.0,), hstop_layers=(layer,)).chutes(GrainSet())[1]
+                    for layer in ((40.0, 29.0, (25.75,)), (40.0, 29.0, (25.75,), 760.0)))
+    assert (short.t_develop, long_.t_develop) == (Plan().hstop_t_develop, 760.0)
+    assert long_.steps(long_.t_develop) == round(760.0 * long_.time_unit / long_.dt)
+    s_short, s_long = chute_keys(short, "v")[0], chute_keys(long_, "v")[0]
+    assert s_short == s_long and preflow_key(short, s_short, "v") == preflow_key(long_, s_long, "v")
+    assert chute_keys(short, "v")[1] != chute_keys(long_, "v")[1]
+    with pytest.raises(ValueError, match=r"plan.hstop_layers\[0\]"):
+        Plan(hstop_layers=((40.0, 29.0),)).chutes(GrainSet())
+
+
+def test_a_layer_split_over_two_entries_gives_one_bracket():
+    """The plan's 30 d layer (stopped at 26.5, moving at 27) and the deep plan's 30 d angle
+    (moving at 26.75) make one 0.25 deg bracket: midpoint in tan and the uniform error
+    (tan 26.75 - tan 26.5) / sqrt(12), to rounding."""
+    from dem_reference.rheology_fit import stop_brackets
+    pts = [{"depth": 30.0, "h_static_d": 30.8, "theta_deg": a, "state": s, "preflow_deg": 29.5}
+           for a, s in ((26.5, "stopped"), (27.0, "decelerating"), (28.0, "steady"), (26.75, "steady"))]
+    (row,) = stop_brackets(pts)
+    lo, hi = math.tan(math.radians(26.5)), math.tan(math.radians(26.75))
+    assert (row["theta_stopped_deg"], row["theta_flowed_deg"]) == (26.5, 26.75)
+    assert row["tan_stop"] == pytest.approx((lo + hi) / 2, rel=1e-12)
+    assert row["tan_stop_err"] == pytest.approx((hi - lo) / math.sqrt(12), rel=1e-12)
+
+
+def test_calibrate_deep_plan_settles_each_depth_once(tmp_path, monkeypatch):
+    """With --force, the deep plan's layers settle once per depth (the 30 d layer's two
+    entries share one settle and one pre-flow)."""
+    import dem_reference.calibrate as cal
+    calls = []
+
+    def fake_run(c, force_settle=False, force_preflow=False, **kw):
+        calls.append((c.depth, c.preflow_deg, c.theta_deg, force_settle, force_preflow))
+        return _synthetic_results((c.theta_deg,), depth=c.depth)[0]
+
+    monkeypatch.setattr(cal, "run_chute", fake_run)
+    monkeypatch.setattr(cal, "find_binary", lambda binary=None: "liggghts")
+    monkeypatch.setattr(cal, "binary_version", lambda exe: "LIGGGHTS-PUBLIC 3.8.0")
+    plan = cal.deep_plan(Plan(angles_deg=(29.0, 30.0), hstop_layers=((30.0, 29.5, (26.5, 27.0)),)))
+    cal.calibrate(out_dir=tmp_path / "cal", plan=plan, cache_dir=tmp_path / "cache", force=True)
+    assert len(calls) == 2 + 2 + sum(len(a) for _, _, a in cal.DEEP_HSTOP_LAYERS)
+    assert sorted(c[0] for c in calls if c[3]) == [20.0, 30.0, 40.0, 60.0]
+    assert sorted((c[0], c[1]) for c in calls if c[4]) == [(30.0, 29.5), (40.0, 29.0), (60.0, 29.0)]
+    record = json.loads((tmp_path / "cal" / "calibration.json").read_text())
+    assert record["plan"]["hstop_layers"][-3:] == json.loads(json.dumps(cal.DEEP_HSTOP_LAYERS))
+
+
+def test_cli_deep_hstop_refuses_check(capsys):
+    from dem_reference.__main__ import main
+    assert main(["calibrate", "--deep-hstop", "--check"]) == 2
+    assert "--deep-hstop" in capsys.readouterr().err
