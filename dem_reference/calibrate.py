@@ -147,16 +147,21 @@ class Plan:
         return out
 
 
-DEEP_HSTOP_LAYERS = ((30.0, 29.5, (26.75,)), (40.0, 29.0, (25.5, 25.75)), (60.0, 29.0, (24.75, 25.0)))
+DEEP_HSTOP_LAYERS = ((30.0, 29.5, (26.75,)), (40.0, 29.0, (26.0,), 760.0), (40.0, 29.0, (26.25,), 600.0),
+                     (60.0, 29.0, (25.0, 25.25), 760.0))
 """The deeper h_stop layers of `deep_plan` (``calibrate --deep-hstop``), in ``hstop_layers``'
-form, each bracket 0.25 deg wide with the plan's protocol (100 of pre-flow, 200 + 40 after
-the tilt). The 30 d entry adds one angle to the 30 d layer of `Plan` (same settle and
-pre-flow), narrowing its bracket from 0.5 deg to 0.25 deg. Measured on the default grains
-(LIGGGHTS 3.8.0, 6 d x 3 d, 2026-12-17): 40 d (784 flowing grains, 108-153 s a flow) stopped
-at 25.5, still moving at 25.75, 26.0, 26.25, 26.5, 26.75; 60 d (1178 grains, 196-248 s)
-stopped at 24.75, still moving at 25.0 (data/README.md). They do not reach a deep limit: the
-stopping angle still falls ~0.1 deg per d from 30 to 60 d, so they lower mu_s without
-pinning it."""
+form (pre-flow 100 sqrt(d/g), as the plan's). The 30 d entry adds 26.75 deg to the plan's 30 d
+layer (same settle and pre-flow), narrowing its bracket to 26.5-26.75 deg. The 40 d and 60 d
+layers run longer after the tilt: with the plan's 200 + 40, 40 d stopped at 25.5 and was
+still moving at 25.75-26.75, 60 d stopped at 24.75 and was moving at 25.0; run 760 + 40, 40 d
+at 25.75 and 26.0 stopped at t ~ 320 and 340, 60 d at 25.0 and 25.25 at ~ 280 and 360
+(LIGGGHTS 3.8.0, default grains, 6 d x 3 d: 784 and 1178 flowing grains, 390 and 600-715 s a
+long flow; data/README.md). A deep layer just above its stop decelerates for longer than the
+plan's window, so its stopping angle read from that window is too low. So the 60 d layer has
+no flowing angle yet (its bracket is left out of the fit), and 40 d at 26.25 was still moving
+after 600 + 40 (kinetic energy 0.3 m g d per grain and falling): the 40 d bracket 26.0-26.25
+may move up again with longer runs. These layers do not pin mu_s (data/README.md), so the
+default plan does not include them."""
 
 
 def deep_plan(plan: Plan | None = None) -> Plan:

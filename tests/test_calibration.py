@@ -530,11 +530,12 @@ def test_calibrate_deep_plan_settles_each_depth_once(tmp_path, monkeypatch):
     monkeypatch.setattr(cal, "binary_version", lambda exe: "LIGGGHTS-PUBLIC 3.8.0")
     plan = cal.deep_plan(Plan(angles_deg=(29.0, 30.0), hstop_layers=((30.0, 29.5, (26.5, 27.0)),)))
     cal.calibrate(out_dir=tmp_path / "cal", plan=plan, cache_dir=tmp_path / "cache", force=True)
-    assert len(calls) == 2 + 2 + sum(len(a) for _, _, a in cal.DEEP_HSTOP_LAYERS)
+    assert len(calls) == 2 + 2 + sum(len(layer[2]) for layer in cal.DEEP_HSTOP_LAYERS)
     assert sorted(c[0] for c in calls if c[3]) == [20.0, 30.0, 40.0, 60.0]
     assert sorted((c[0], c[1]) for c in calls if c[4]) == [(30.0, 29.5), (40.0, 29.0), (60.0, 29.0)]
     record = json.loads((tmp_path / "cal" / "calibration.json").read_text())
-    assert record["plan"]["hstop_layers"][-3:] == json.loads(json.dumps(cal.DEEP_HSTOP_LAYERS))
+    n = len(cal.DEEP_HSTOP_LAYERS)
+    assert record["plan"]["hstop_layers"][-n:] == json.loads(json.dumps(cal.DEEP_HSTOP_LAYERS))
 
 
 def test_cli_deep_hstop_refuses_check(capsys):
