@@ -147,21 +147,19 @@ class Plan:
         return out
 
 
-DEEP_HSTOP_LAYERS = ((30.0, 29.5, (26.75,)), (40.0, 29.0, (26.0,), 760.0), (40.0, 29.0, (26.25,), 600.0),
+DEEP_HSTOP_LAYERS = ((30.0, 29.5, (26.75,), 760.0), (40.0, 29.0, (26.0, 26.25), 760.0),
                      (60.0, 29.0, (25.0, 25.25), 760.0))
 """The deeper h_stop layers of `deep_plan` (``calibrate --deep-hstop``), in ``hstop_layers``'
-form (pre-flow 100 sqrt(d/g), as the plan's). The 30 d entry adds 26.75 deg to the plan's 30 d
-layer (same settle and pre-flow), narrowing its bracket to 26.5-26.75 deg. The 40 d and 60 d
-layers run longer after the tilt: with the plan's 200 + 40, 40 d stopped at 25.5 and was
-still moving at 25.75-26.75, 60 d stopped at 24.75 and was moving at 25.0; run 760 + 40, 40 d
-at 25.75 and 26.0 stopped at t ~ 320 and 340, 60 d at 25.0 and 25.25 at ~ 280 and 360
-(LIGGGHTS 3.8.0, default grains, 6 d x 3 d: 784 and 1178 flowing grains, 390 and 600-715 s a
-long flow; data/README.md). A deep layer just above its stop decelerates for longer than the
-plan's window, so its stopping angle read from that window is too low. So the 60 d layer has
-no flowing angle yet (its bracket is left out of the fit), and 40 d at 26.25 was still moving
-after 600 + 40 (kinetic energy 0.3 m g d per grain and falling): the 40 d bracket 26.0-26.25
-may move up again with longer runs. These layers do not pin mu_s (data/README.md), so the
-default plan does not include them."""
+form: pre-flow 100 sqrt(d/g) (40 d and 60 d at 29 deg), then 760 + 40 after the tilt (the
+plan's layers: 200 + 40). The 30 d entry shares the plan's 30 d settle and pre-flow. Measured
+(LIGGGHTS 3.8.0, default grains, 6 d x 3 d: 592 / 784 / 1178 flowing grains, 380 / 390-470 /
+600-715 s a flow; data/README.md): with the plan's 200 + 40, 30 d at 26.75 was "steady",
+40 d moved at 25.75-26.75 and 60 d at 25.0; run 760 + 40 every one of them tried stopped:
+30 d at 26.75 (t ~ 500), 40 d at 25.75 / 26.0 / 26.25 (~ 320 / 340 / 680), 60 d at 25.0 /
+25.25 (~ 280 / 360). A deep layer just above its stop creeps (0.5-2.5 m g d per grain) for
+longer than the plan's window before it stops, so that window reads the stop too low. These
+entries give lower bounds only (40 d and 60 d have no flowing angle: left out of the fit);
+they do not pin mu_s, so the default plan does not include them."""
 
 
 def deep_plan(plan: Plan | None = None) -> Plan:
