@@ -119,7 +119,9 @@ class Plan:
     the stopped or the moving side of its layer's bracket (0.5 deg), or a steady low-I point
     of mu(I) (20 d at 28.5, 30 d at 28 deg). Chosen from a search on LIGGGHTS 3.8.0 (the
     runs left out, each redundant: 10 d 31.5 still moving; 15 d 29, 29.5, 30 moving; 30 d
-    26 stopped, 27.5 moving; see data/README.md)."""
+    26 stopped, 27.5 moving; see data/README.md). An entry may carry a fourth element, its
+    own development time after the tilt (in sqrt(d/g), instead of ``hstop_t_develop``): a deep
+    layer just above its stop decelerates for longer than a thin one (`DEEP_HSTOP_LAYERS`)."""
     t_preflow: float = 100.0
     hstop_t_develop: float = 200.0
     hstop_t_measure: float = 40.0
@@ -130,12 +132,40 @@ class Plan:
         main = [ChuteConfig(grains=grains, theta_deg=float(a), depth=self.depth, length=self.length,
                             width=self.width, t_develop=self.t_develop, t_measure=self.t_measure,
                             n_snapshots=self.n_snapshots, seed=self.seed) for a in self.angles_deg]
-        return main + [
-            ChuteConfig(grains=grains, theta_deg=float(a), depth=float(depth), length=self.length,
-                        width=self.width, t_develop=self.hstop_t_develop,
-                        t_measure=self.hstop_t_measure, n_snapshots=self.hstop_n_snapshots,
-                        seed=self.seed, preflow_deg=float(pre), t_preflow=self.t_preflow)
-            for depth, pre, angles in self.hstop_layers for a in angles]
+        out = list(main)
+        for k, layer in enumerate(self.hstop_layers):
+            if len(layer) not in (3, 4):
+                raise ValueError(f"plan.hstop_layers[{k}] = {layer!r}: must be (depth, pre-flow angle, "
+                                 "angles) or (depth, pre-flow angle, angles, t_develop)")
+            depth, pre, angles = layer[:3]
+            t_develop = float(layer[3]) if len(layer) == 4 else self.hstop_t_develop
+            out += [ChuteConfig(grains=grains, theta_deg=float(a), depth=float(depth), length=self.length,
+                                width=self.width, t_develop=t_develop,
+                                t_measure=self.hstop_t_measure, n_snapshots=self.hstop_n_snapshots,
+                                seed=self.seed, preflow_deg=float(pre), t_preflow=self.t_preflow)
+                    for a in angles]
+        return out
+
+
+DEEP_HSTOP_LAYERS = ((30.0, 29.5, (26.75,), 760.0), (40.0, 29.0, (26.0, 26.25), 760.0),
+                     (60.0, 29.0, (25.0, 25.25), 760.0))
+"""The deeper h_stop layers of `deep_plan` (``calibrate --deep-hstop``), in ``hstop_layers``'
+form: pre-flow 100 sqrt(d/g) (40 d and 60 d at 29 deg), then 760 + 40 after the tilt (the
+plan's layers: 200 + 40). The 30 d entry shares the plan's 30 d settle and pre-flow. Measured
+(LIGGGHTS 3.8.0, default grains, 6 d x 3 d: 592 / 784 / 1178 flowing grains, 380 / 390-470 /
+600-715 s a flow; data/README.md): with the plan's 200 + 40, 30 d at 26.75 was "steady",
+40 d moved at 25.75-26.75 and 60 d at 25.0; run 760 + 40 every one of them tried stopped:
+30 d at 26.75 (t ~ 500), 40 d at 25.75 / 26.0 / 26.25 (~ 320 / 340 / 680), 60 d at 25.0 /
+25.25 (~ 280 / 360). A deep layer just above its stop creeps (0.5-2.5 m g d per grain) for
+longer than the plan's window before it stops, so that window reads the stop too low. These
+entries give lower bounds only (40 d and 60 d have no flowing angle: left out of the fit);
+they do not pin mu_s, so the default plan does not include them."""
+
+
+def deep_plan(plan: Plan | None = None) -> Plan:
+    """``plan`` (default `Plan`) with DEEP_HSTOP_LAYERS added to its h_stop layers."""
+    plan = plan or Plan()
+    return dataclasses.replace(plan, hstop_layers=tuple(plan.hstop_layers) + DEEP_HSTOP_LAYERS)
 
 
 @dataclass(frozen=True)
