@@ -404,9 +404,9 @@ def test_linear_fit_recovers_a_line():
     assert abs(free["mu_s"] - 0.50) < 3 * free["mu_s_err"] and abs(free["b"] - 0.32) < 3 * free["b_err"]
 
 
-def test_calibrate_runs_each_settle_and_preflow_once_before_the_flows_that_read_them(tmp_path, monkeypatch):
-    """With --force and two jobs, a layer's settle (and a pre-flow) is forced by one flow only,
-    and no flow of that layer runs beside it."""
+def _recording_chutes(monkeypatch):
+    """``(calibrate module, calls)``: run_chute replaced by a synthetic flow that records
+    (depth, pre-flow angle, angle, force_settle, force_preflow) of each call."""
     import dem_reference.calibrate as cal
     calls = []
 
@@ -417,6 +417,13 @@ def test_calibrate_runs_each_settle_and_preflow_once_before_the_flows_that_read_
     monkeypatch.setattr(cal, "run_chute", fake_run)
     monkeypatch.setattr(cal, "find_binary", lambda binary=None: "liggghts")
     monkeypatch.setattr(cal, "binary_version", lambda exe: "LIGGGHTS-PUBLIC 3.8.0")
+    return cal, calls
+
+
+def test_calibrate_runs_each_settle_and_preflow_once_before_the_flows_that_read_them(tmp_path, monkeypatch):
+    """With --force and two jobs, a layer's settle (and a pre-flow) is forced by one flow only,
+    and no flow of that layer runs beside it."""
+    cal, calls = _recording_chutes(monkeypatch)
     plan = Plan(angles_deg=(29.0, 30.0), hstop_layers=((10.0, 32.0, (30.5, 31.0)), (20.0, 30.0, (28.5,))))
     cal.calibrate(out_dir=tmp_path / "cal", plan=plan, cache_dir=tmp_path / "cache", jobs=2, force=True)
     assert len(calls) == 5
@@ -518,16 +525,7 @@ def test_a_layer_split_over_two_entries_gives_one_bracket():
 def test_calibrate_deep_plan_settles_each_depth_once(tmp_path, monkeypatch):
     """With --force, the deep plan's layers settle once per depth (the 30 d layer's two
     entries share one settle and one pre-flow)."""
-    import dem_reference.calibrate as cal
-    calls = []
-
-    def fake_run(c, force_settle=False, force_preflow=False, **kw):
-        calls.append((c.depth, c.preflow_deg, c.theta_deg, force_settle, force_preflow))
-        return _synthetic_results((c.theta_deg,), depth=c.depth)[0]
-
-    monkeypatch.setattr(cal, "run_chute", fake_run)
-    monkeypatch.setattr(cal, "find_binary", lambda binary=None: "liggghts")
-    monkeypatch.setattr(cal, "binary_version", lambda exe: "LIGGGHTS-PUBLIC 3.8.0")
+    cal, calls = _recording_chutes(monkeypatch)
     plan = cal.deep_plan(Plan(angles_deg=(29.0, 30.0), hstop_layers=((30.0, 29.5, (26.5, 27.0)),)))
     cal.calibrate(out_dir=tmp_path / "cal", plan=plan, cache_dir=tmp_path / "cache", force=True)
     assert len(calls) == 2 + 2 + sum(len(layer[2]) for layer in cal.DEEP_HSTOP_LAYERS)
