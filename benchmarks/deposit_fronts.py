@@ -81,10 +81,9 @@ def measure(run: Path, grain_diameter: float | None) -> dict:
         d = metrics["grain_diameter"]
     else:
         d = grain_diameter or mpm_grain(info) or L0 / 20
-    front = profiles.grain_front(p_x, bulk_volumes(final, metrics, info),
-                                 _spacing(metrics, info), d, geometry=metrics["geometry"],
-                                 mass=mass)
     spacing = _spacing(metrics, info)
+    front = profiles.grain_front(p_x, bulk_volumes(final, metrics, info), spacing, d,
+                                 geometry=metrics["geometry"], mass=mass)
     p_F = np.asarray(final["F"]) if "F" in final.files else None
     _, height = profiles.front_and_wall_height(p_x, spacing, mass=mass, p_F=p_F,
                                                bin_width=profiles.grain_window(d, spacing))

@@ -105,26 +105,28 @@ def resample_profile(prof, x_grid):
     return f(np.asarray(x_grid, dtype=np.float64))
 
 
-def common_grid(prof_a, prof_b, *, dx=None):
-    """A regular grid covering both profiles, from the smaller first x to the larger last x.
+def common_grid(prof_a, prof_b, *more, dx=None):
+    """A regular grid covering every profile given, from the smallest first x to the largest
+    last x.
 
     Parameters
     ----------
-    prof_a, prof_b : (x, h)
+    prof_a, prof_b, *more : (x, h)
+        Two profiles or more (named ``prof_a``, ``prof_b``, ``prof_c``, ... in errors).
     dx : float, optional
-        Grid step; default the finer of the two profiles' smallest steps.
+        Grid step; default the finest of the profiles' smallest steps.
 
     Returns
     -------
     ndarray
         Includes both end points.
     """
-    xa, _ = _profile(prof_a, "prof_a")
-    xb, _ = _profile(prof_b, "prof_b")
+    xs = [_profile(prof, f"prof_{chr(ord('a') + k)}")[0]
+          for k, prof in enumerate((prof_a, prof_b, *more))]
     if dx is None:
-        dx = min(np.diff(xa).min(), np.diff(xb).min())
+        dx = min(np.diff(x).min() for x in xs)
     dx = _positive(dx, "dx")
-    lo, hi = min(xa[0], xb[0]), max(xa[-1], xb[-1])
+    lo, hi = min(x[0] for x in xs), max(x[-1] for x in xs)
     n = int(np.ceil((hi - lo) / dx - 1e-9)) + 1
     return np.linspace(lo, hi, max(n, 2))
 

@@ -31,7 +31,6 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from comparisons import align
@@ -281,12 +280,12 @@ def dem_ensemble(run, runs):
     return [partner] + others, ""
 
 
-def _ensemble_note(dems, values, fmt="{:.3f}"):
+def _ensemble_note(values, fmt="{:.3f}"):
     """``DEM 0.925`` for one run; ``DEM mean 0.834 of 4 seeds (sd 0.071)`` for several."""
-    if len(dems) == 1:
+    if len(values) == 1:
         return "DEM " + fmt.format(values[0])
     sd = pd.Series(values, dtype=float).std(ddof=1)
-    return (f"DEM mean {fmt.format(sum(values) / len(values))} of {len(dems)} seeds "
+    return (f"DEM mean {fmt.format(sum(values) / len(values))} of {len(values)} seeds "
             f"(sd {fmt.format(sd)})")
 
 
@@ -313,7 +312,7 @@ def _pair_metric(name):
     def measure(mpm, dems):
         m = mpm.metric(name)
         values = [d.metric(name) for d in dems]
-        return _rel(m, sum(values) / len(values)), f"{name} {m:.3f} vs {_ensemble_note(dems, values)}"
+        return _rel(m, sum(values) / len(values)), f"{name} {m:.3f} vs {_ensemble_note(values)}"
 
     return measure
 
@@ -331,15 +330,12 @@ def _run_profile(run):
 
 
 def mean_profile(profiles):
-    """The mean of nondimensional profiles ``(x, h)``: on a regular grid from the smallest
-    first x to the largest last x at the finest step of any, each read as 0 beyond its own
-    front (:func:`comparisons.align.resample_profile`). One profile is returned as it is."""
+    """The mean of nondimensional profiles ``(x, h)`` on their common grid
+    (:func:`comparisons.align.common_grid`), each read as 0 beyond its own front
+    (:func:`comparisons.align.resample_profile`). One profile is returned as it is."""
     if len(profiles) == 1:
         return profiles[0]
-    xs = [np.asarray(x, dtype=float) for x, _ in profiles]
-    dx = min(float(np.diff(x).min()) for x in xs)
-    lo, hi = min(x[0] for x in xs), max(x[-1] for x in xs)
-    grid = np.linspace(lo, hi, max(int(np.ceil((hi - lo) / dx - 1e-9)) + 1, 2))
+    grid = align.common_grid(*profiles)
     heights = [align.resample_profile(prof, grid) for prof in profiles]
     return grid, sum(heights) / len(heights)
 
