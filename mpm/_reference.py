@@ -205,6 +205,8 @@ def stress_update(stress, L, hoop_rate, rho, s, g=None):
     if s.get("yield_shape", 0) == YIELD_SHAPE_MOHR_COULOMB:
         lf = lode_factor(dev, tau, s["mu_s"] if s["model"] == MU_I else s["mu_dp"])
     hyst = s["model"] == MU_I and "mu_start" in s and g is not None
+    if s["model"] == MU_I and "dil_k" in s:
+        return _dilatant_return(dev, tau, p, np.asarray(rho, dtype=float), lf, s)
     if s["model"] == MU_I:
         free = (rho < s["rho_c"]) | (p <= 0)
         S0, S2 = lf * s["mu_s"] * pp, lf * s["mu_2"] * pp
@@ -230,6 +232,48 @@ def stress_update(stress, L, hoop_rate, rho, s, g=None):
     out[:, [0, 1, 3]] -= p[:, None]
     out[free] = 0.0
     return (out, g) if hyst else out
+
+
+def _dilatant_return(dev, tau, p, rho, lf, s):
+    """Twin of constitutive.h 8. (the dilatant mu(I)), written from the scalar equation it
+    solves, tau_tr - G dt gdot = lf p mu(I, phi) with I = I_0 gdot / (xi sqrt(p)), for I by
+    bisection (not the kernel's quadratic roots), then the dilation's pressure and the cap."""
+    dt, G, lam = s["dt"], s["G"], s["lam"]
+    K, b, i0, xi = s["dil_k"], s["dil_b"], s["dil_i0"], s["xi"]
+    contracts = bool(s["dil_contracts"])
+    free = (rho < s["dil_rho_free"]) | (p <= 0)
+    pp = np.where(free, 1.0, p)
+    dphi = rho / s["dil_rho_s"] - s["dil_phi_c"]
+    m0 = np.maximum(0.0, s["mu_s"] + K * dphi) if contracts else s["mu_s"] + K * np.maximum(dphi, 0.0)
+    P = lf * pp
+    flow = (tau > P * m0) & ~free
+    a = G * xi * dt * np.sqrt(pp) / i0
+
+    def excess(I):
+        """K (phi - phi_eq(I)): the friction's and tan(psi)'s departure from mu(I)."""
+        e = K * (dphi + b * I)
+        return e if contracts else np.maximum(e, 0.0)
+
+    def friction(I):
+        base = s["mu_s"] + (s["mu_2"] - s["mu_s"]) * I / (i0 + I)
+        if contracts:  # the kernel floors the I = 0 part, mu_s + K (phi - phi_c), at 0
+            return m0 + (base - s["mu_s"]) + K * b * I
+        return base + excess(I)
+
+    lo, hi = np.zeros_like(p), np.where(flow, tau / np.maximum(a, 1e-300), 0.0)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        pos = tau - a * mid - P * friction(mid) > 0
+        lo, hi = np.where(pos, mid, lo), np.where(pos, hi, mid)
+    I = np.where(flow, 0.5 * (lo + hi), 0.0)
+    gdot = I * xi * np.sqrt(pp) / i0
+    pn = pp + (lam + 2.0 * G / 3.0) * dt * excess(I) * gdot
+    tau_new = np.minimum(tau - a * I, lf * friction(I) * pn)
+    scale = np.where(flow, tau_new / np.where(tau > 0, tau, 1.0), 1.0)
+    out = scale[:, None] * dev
+    out[:, [0, 1, 3]] -= np.where(flow, pn, pp)[:, None]
+    out[free | (flow & (pn <= 0))] = 0.0
+    return out
 
 
 def linear_d(p_x, s):

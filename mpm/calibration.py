@@ -47,6 +47,9 @@ REFUSED_BESIDE_FROM = {
     "friction": "a property of the grains, whose friction the calibration measures as mu_s",
     "cohesion": "a property of the grains, which the calibration measures cohesionless",
     "calibration": "material.from writes it",
+    "grain_density": "the calibrated grains' density",
+    "dilatancy_phi_c": "the calibration's steady phi(I) sets it",
+    "dilatancy_phi_slope": "the calibration's steady phi(I) sets it",
 }
 
 
@@ -145,5 +148,29 @@ def resolve_material(values: dict) -> dict:
     # the grain size the material stands for: the nonlocal length A d and the harness's
     # grain-scale front (comparisons/profiles.py grain_front); unless given
     out.setdefault("grain_diameter", d_cal if d is None else d)
+    out.update(_dilatancy_numbers(rec, out))
     out["calibration"] = f"{path} sha256:{digest}" + (f" d={values['diameter']:g}" if "diameter" in values else "")
     return out
+
+
+def _dilatancy_numbers(rec: dict, out: dict) -> dict:
+    """The grains' density always, and with ``dilatancy`` in ``out`` the dilatant mu(I)'s
+    measured numbers from the record ``rec``: phi_eq(I) = phi_c - b I (the steady flows' fit)
+    and, unless given, ``loose_fraction`` = the loosest steady flow's phi (the lowest volume
+    fraction at which the grains were measured to flow connected)."""
+    try:
+        numbers = {"grain_density": float(rec["grains"]["density"])}
+        if out.get("dilatancy") is None:
+            return numbers
+        phi = rec["fit"]["phi_I"]
+        numbers.update(dilatancy_phi_c=float(phi["phi_c"]), dilatancy_phi_slope=float(phi["b"]))
+        steady = [float(p["phi"]) for p in rec["points"] if p.get("state") == "steady"]
+    except (ValueError, KeyError, TypeError) as exc:
+        raise CalibrationError("material.from", f"the calibration record has no grain density "
+                               f"or steady phi(I) ({exc})") from None
+    if "loose_fraction" not in out:
+        if not steady:
+            raise CalibrationError("material.loose_fraction", "the calibration has no steady "
+                                   "flow to take it from; give it")
+        numbers["loose_fraction"] = min(steady)
+    return numbers

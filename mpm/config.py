@@ -134,6 +134,33 @@ class Material:
     mu_floor: float | None = None
     """With ``mu_start``: the lowest friction of a flowing particle, max(mu(I), mu_floor)
     (Edwards et al. 2019's mu(I_beta)), in [mu_s, mu_start]; None: mu_s (no floor)."""
+    dilatancy: float | None = None
+    """K, the dilatant mu(I)'s coefficient (``model = "mu_i"``; None: off): the friction is
+    mu(I) + K (phi - phi_eq(I)) and the plastic flow dilates at tan(psi) = K (phi - phi_eq(I))
+    per unit shear (Roux & Radjai 1998; Pailha & Pouliquen 2009, who used K = 4.09 for glass
+    beads), phi = rho / grain_density, phi_eq(I) = dilatancy_phi_c - dilatancy_phi_slope I
+    (mpm/src/constitutive.h 8.). The stress-free switch is then ``loose_fraction``, not
+    ``critical_density``. Not measured for the DEM grains: their settled packing's shear
+    transient gives 2-8 (dem_reference/data/README.md)."""
+    grain_density: float = 2450.0
+    """rho_s [kg/m3], the grains' own density: phi = rho / rho_s in the dilatant mu(I), and
+    I_0 = xi d sqrt(rho_s) with ``grain_diameter``. The default is Dunatunga & Kamrin
+    (2015)'s glass beads; with ``from = "calibration"`` the calibrated grains'."""
+    dilatancy_phi_c: float | None = None
+    """phi_c of phi_eq(I) = phi_c - b I (the dilatant mu(I)); None: critical_density /
+    grain_density. With ``from = "calibration"`` the steady flows' fit."""
+    dilatancy_phi_slope: float | None = None
+    """b of phi_eq(I) = phi_c - b I (the dilatant mu(I); required with it). With ``from =
+    "calibration"`` the steady flows' fit."""
+    loose_fraction: float | None = None
+    """The volume fraction below which the dilatant mu(I) is stress-free (required with it;
+    it replaces critical_density there, since a dilatant packing flows connected below phi_c):
+    with ``from = "calibration"`` the loosest steady flow of the calibration."""
+    dilatancy_contracts: bool = True
+    """The dilatant mu(I) on the loose side: True, Roux & Radjai's law on both sides (a
+    packing looser than phi_eq(I) is weaker by K (phi_eq - phi) and compacts under shear);
+    False, only a denser packing departs from mu(I) (stronger and dilating), a looser one
+    follows the plain mu(I) without volume change (constitutive.h 8.)."""
     calibration: str | None = None
     """The DEM calibration the numbers came from (``from``, see mpm/calibration.py), or None."""
 
@@ -164,6 +191,44 @@ class Material:
         _positive("material.grain_diameter", self.grain_diameter)
         _in_range("material.nonlocal_amplitude", self.nonlocal_amplitude, 0.0, 100.0)
         self._validate_hysteresis()
+        self._validate_dilatancy()
+
+    def _validate_dilatancy(self):
+        _positive("material.grain_density", self.grain_density)
+        keys = ("dilatancy_phi_c", "dilatancy_phi_slope", "loose_fraction")
+        if not isinstance(self.dilatancy_contracts, bool):
+            raise CaseError("material.dilatancy_contracts", "must be true or false (got "
+                            f"{self.dilatancy_contracts!r})")
+        if self.dilatancy is None:
+            for key in keys:
+                if getattr(self, key) is not None:
+                    raise CaseError(f"material.{key}", "applies only with material.dilatancy "
+                                    "(the dilatant mu(I)); set dilatancy or remove it")
+            return
+        if self.model != "mu_i":
+            raise CaseError("material.dilatancy", "applies to the mu_i model (got model "
+                            f"{self.model!r}); remove it or use model 'mu_i'")
+        if self.hysteretic:
+            raise CaseError("material.dilatancy", "does not combine with the hysteretic mu(I) "
+                            "(material.mu_start); remove one of them")
+        _in_range("material.dilatancy", self.dilatancy, 0.0, 100.0)
+        for key in keys[1:]:
+            if getattr(self, key) is None:
+                raise CaseError(f"material.{key}", "is required with material.dilatancy (the "
+                                "steady phi_eq(I) = phi_c - b I and the stress-free fraction; "
+                                'from = "calibration" sets them)')
+        phi_max = self.density / self.grain_density
+        _in_range("material.dilatancy_phi_c", self.phi_eq_0, 0.0, 1.0)
+        _in_range("material.dilatancy_phi_slope", self.dilatancy_phi_slope, 0.0, 10.0)
+        _in_range("material.loose_fraction", self.loose_fraction, 0.0, min(phi_max, 1.0))
+
+    @property
+    def phi_eq_0(self) -> float:
+        """phi_c of the dilatant mu(I)'s phi_eq(I): ``dilatancy_phi_c`` or, unset,
+        critical_density / grain_density."""
+        if self.dilatancy_phi_c is not None:
+            return self.dilatancy_phi_c
+        return self.critical_density / self.grain_density
 
     def _validate_hysteresis(self):
         if self.mu_start is None:

@@ -4,6 +4,8 @@ The update itself is ``mpm/src/constitutive.c`` (and its numpy twin in ``mpm/_re
 """
 from __future__ import annotations
 
+import math
+
 from .config import MODELS, NONLOCAL_FORMS, YIELD_SHAPES, Material
 from .grid import codes
 
@@ -18,11 +20,20 @@ NL_FORM_CODES = codes("NL_FORM", NONLOCAL_FORMS)
 def material_settings(material: Material) -> dict:
     """The material part of the settings dict: model code, moduli, mu(I) and DP values, and
     the nonlocal model's ``nl_k`` = (A d)^2 [m^2] (``mpm/src/fluidity.h``), and the hysteretic
-    mu(I)'s ``mu_start`` and ``mu_floor`` (``mpm/src/constitutive.h`` 7.) when it is on."""
+    mu(I)'s ``mu_start`` and ``mu_floor`` (``mpm/src/constitutive.h`` 7.) when it is on, and
+    the dilatant mu(I)'s ``dil_*`` (constitutive.h 8.; I_0 = xi d sqrt(rho_s)) when it is on."""
     hysteresis = {} if not material.hysteretic else {
         "mu_start": material.mu_start,
         "mu_floor": material.mu_s if material.mu_floor is None else material.mu_floor}
-    return {**hysteresis,
+    dilatancy = {} if material.dilatancy is None else {
+        "dil_k": material.dilatancy,
+        "dil_phi_c": material.phi_eq_0,
+        "dil_b": material.dilatancy_phi_slope,
+        "dil_rho_s": material.grain_density,
+        "dil_i0": material.xi * material.grain_diameter * math.sqrt(material.grain_density),
+        "dil_rho_free": material.loose_fraction * material.grain_density,
+        "dil_contracts": int(material.dilatancy_contracts)}
+    return {**hysteresis, **dilatancy,
         "model": MATERIALS[material.model],
         "G": material.shear_modulus,
         "lam": material.lame_lambda,

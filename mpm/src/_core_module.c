@@ -173,6 +173,33 @@ static int parse_hysteresis(PyObject *s, mpm_material *m)
     return 0;
 }
 
+/* the dilatant mu(I)'s optional keys (constitutive.h 8.; dil_k absent: off) */
+static int parse_dilatancy(PyObject *s, mpm_material *m)
+{
+    m->dilatant = 0;
+    m->dil_k = m->dil_phi_c = m->dil_b = m->dil_rho_s = m->dil_i0 = m->dil_rho_free = 0.0;
+    if (PyDict_GetItemString(s, "dil_k") == NULL) return 0;
+    if (get_double(s, "dil_k", &m->dil_k) || get_double(s, "dil_phi_c", &m->dil_phi_c)
+        || get_double(s, "dil_b", &m->dil_b) || get_double(s, "dil_rho_s", &m->dil_rho_s)
+        || get_double(s, "dil_i0", &m->dil_i0) || get_double(s, "dil_rho_free", &m->dil_rho_free)
+        || get_int(s, "dil_contracts", &m->dil_contracts))
+        return -1;
+    if (!(m->dil_k >= 0.0 && m->dil_b >= 0.0 && m->dil_rho_s > 0.0 && m->dil_i0 > 0.0
+          && m->dil_phi_c > 0.0 && m->dil_rho_free >= 0.0)) {
+        PyErr_Format(PyExc_ValueError,
+                     "settings need dil_k >= 0, dil_b >= 0, dil_rho_s > 0, dil_i0 > 0, "
+                     "dil_phi_c > 0 and dil_rho_free >= 0, got %g, %g, %g, %g, %g, %g",
+                     m->dil_k, m->dil_b, m->dil_rho_s, m->dil_i0, m->dil_phi_c, m->dil_rho_free);
+        return -1;
+    }
+    if (m->model == MODEL_MU_I && m->hysteretic) {
+        PyErr_SetString(PyExc_ValueError, "the dilatant and the hysteretic mu(I) do not combine");
+        return -1;
+    }
+    m->dilatant = m->model == MODEL_MU_I;
+    return 0;
+}
+
 static int parse_material(PyObject *s, mpm_material *m)
 {
     return get_int(s, "model", &m->model) || get_double(s, "G", &m->G)
@@ -180,7 +207,7 @@ static int parse_material(PyObject *s, mpm_material *m)
                    || get_double(s, "mu_s", &m->mu_s) || get_double(s, "mu_2", &m->mu_2)
                    || get_double(s, "xi", &m->xi) || get_double(s, "mu_dp", &m->mu_dp)
                    || get_double(s, "c_dp", &m->c_dp) || parse_yield_shape(s, m)
-                   || parse_nonlocal(s, m) || parse_hysteresis(s, m)
+                   || parse_nonlocal(s, m) || parse_hysteresis(s, m) || parse_dilatancy(s, m)
                ? -1
                : 0;
 }

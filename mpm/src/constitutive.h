@@ -42,6 +42,21 @@
  *    floored law (nondecreasing in gdot), and stores g = gdot / mu (mu = tau / p, the local
  *    fluidity). A stress-free particle stores g = -1: it is moving, not at rest, when it
  *    reconnects.
+ * 8. Dilatant mu(I) (m->dilatant; Roux & Radjai 1998, Pailha & Pouliquen 2009, J. Fluid
+ *    Mech. 633:115): with phi = rho / rho_s and the steady volume fraction
+ *    phi_eq(I) = phi_c - b I, the friction is mu(I) + K (phi - phi_eq(I)) and the plastic
+ *    flow dilates at tr(D_p) = tan(psi) gdot, tan(psi) = K (phi - phi_eq(I)): a packing denser
+ *    than its steady state is stronger and dilates, a looser one is weaker and compacts, and
+ *    at phi = phi_eq(I) it is the local mu(I). Writing m0 = max(0, mu_s + K (phi - phi_c))
+ *    and kb = K b, the friction is m0 + (mu_2 - mu_s) I / (I_0 + I) + kb I; at the trial
+ *    pressure the implicit update tau = tau_tr - G dt gdot, I = I_0 gdot / (xi sqrt(p)),
+ *    is the positive root of
+ *      (a + P kb) I^2 - (tau_tr - a I_0 - P (m0 + mu_2 - mu_s + kb I_0)) I - (tau_tr - P m0) I_0 =
+ * 0 (a = G xi dt sqrt(p) / I_0, P = lf p), unique because the left side of tau_tr - a I = P mu(I)
+ * falls and the right side rises. The plastic dilation then moves the pressure by the elastic
+ * response to it, p = p_tr + K_bulk dt tan(psi) gdot (K_bulk = lambda + 2 G / 3), and tau =
+ * min(tau_tr - a I, lf mu p): the return is first-order accurate in dt in the volumetric part. The
+ * stress-free density is dil_rho_free, not rho_c: a dilatant packing flows connected below phi_c.
  */
 #ifndef MPM_CONSTITUTIVE_H
 #define MPM_CONSTITUTIVE_H
@@ -70,6 +85,67 @@ static inline double lode_factor(double d0, double d1, double dxy, double d3, do
     return 1.0 / (cos(theta) - sin(theta) * sphi * 0.5773502691896258);
 }
 
+/* 8.: the positive root I of (a + P kb) I^2 - qb I - (tau_tr - P m0) I_0 = 0, the implicit
+ * update tau_tr - a I = P (m0 + dmu I / (I_0 + I) + kb I) (tau_tr > P m0) */
+static inline double dilatant_root(double tau_tr, double a, double P, double m0, double dmu,
+                                   double kb, double i0)
+{
+    const double qa = a + P * kb;
+    const double qb = tau_tr - a * i0 - P * (m0 + dmu + kb * i0);
+    const double qc = (tau_tr - P * m0) * i0;
+    const double sq = sqrt(qb * qb + 4.0 * qa * qc);
+    return qb >= 0.0 ? (qb + sq) / (2.0 * qa) : 2.0 * qc / (sq - qb);
+}
+
+/* 8.: the dilatant mu(I)'s return of a trial stress (deviator d0, d1, dxy, d3 with
+ * J2 = tau2, pressure p > 0, sp = sqrt(p), Lode factor lf) into s */
+static inline void dilatant_return(const mpm_material *m, double s[4], double d0, double d1,
+                                   double dxy, double d3, double tau2, double p, double sp,
+                                   double lf, double rho, double dt)
+{
+    const double dphi = rho / m->dil_rho_s - m->dil_phi_c;
+    const double K = m->dil_k, dmu = m->mu_2 - m->mu_s;
+    /* the friction at I = 0: both sides K (phi - phi_c), floored at -mu_s; dense side only,
+     * K (phi - phi_c)_+ */
+    const double m0 =
+        m->dil_contracts ? fmax(0.0, m->mu_s + K * dphi) : m->mu_s + K * fmax(0.0, dphi);
+    const double P = lf * p;
+    double scale = 1.0, pn = p;
+    if (tau2 > P * m0 * P * m0) {
+        const double tau_tr = sqrt(tau2);
+        const double i0 = m->dil_i0, kb = K * m->dil_b;
+        const double a = m->G * m->xi * dt * sp / i0;
+        double I, tan_psi, mu;
+        if (!m->dil_contracts && dphi < 0.0) {
+            /* looser than phi_c: the plain mu(I) up to I* = -dphi / b, where the packing
+             * is at its steady density, and dilatant beyond */
+            I = dilatant_root(tau_tr, a, P, m->mu_s, dmu, 0.0, i0);
+            tan_psi = 0.0;
+            mu = m->mu_s + dmu * I / (i0 + I);
+            if (kb > 0.0 && I * m->dil_b > -dphi) {
+                I = dilatant_root(tau_tr, a, P, m->mu_s + K * dphi, dmu, kb, i0);
+                tan_psi = K * (dphi + m->dil_b * I);
+                mu = m->mu_s + dmu * I / (i0 + I) + tan_psi;
+            }
+        } else {
+            I = dilatant_root(tau_tr, a, P, m0, dmu, kb, i0);
+            tan_psi = K * (dphi + m->dil_b * I);
+            mu = m0 + dmu * I / (i0 + I) + kb * I;
+        }
+        const double gdot = I * m->xi * sp / i0;
+        pn = p + (m->lam + (2.0 / 3.0) * m->G) * dt * tan_psi * gdot;
+        if (pn <= 0.0) {
+            s[0] = s[1] = s[2] = s[3] = 0.0;
+            return;
+        }
+        scale = fmin(tau_tr - a * I, lf * mu * pn) / tau_tr;
+    }
+    s[0] = scale * d0 - pn;
+    s[1] = scale * d1 - pn;
+    s[2] = scale * dxy;
+    s[3] = scale * d3 - pn;
+}
+
 MPM_HOT void stress_update_inline(const mpm_material *m, double s[4], const double L[4],
                                   double hoop_rate, double rho, double dt, double *g)
 {
@@ -94,7 +170,8 @@ MPM_HOT void stress_update_inline(const mpm_material *m, double s[4], const doub
     const double p = -(t[0] + t[1] + t[3]) * (1.0 / 3.0);
     const double apex = apex_pressure(m);
     const int hyst = m->hysteretic && g != NULL; /* hysteretic: set for MODEL_MU_I only */
-    if ((m->model == MODEL_MU_I && rho < m->rho_c) || p <= apex) {
+    const double rho_free = m->dilatant ? m->dil_rho_free : m->rho_c;
+    if ((m->model == MODEL_MU_I && rho < rho_free) || p <= apex) {
         s[0] = s[1] = s[2] = s[3] = 0.0;
         if (hyst) *g = -1.0; /* 7.: moving, not at rest */
         return;
@@ -110,6 +187,10 @@ MPM_HOT void stress_update_inline(const mpm_material *m, double s[4], const doub
         m->yield_shape == YIELD_SHAPE_MOHR_COULOMB && tau2 > 0.0
             ? lode_factor(d0, d1, t[2], d3, tau2, m->model == MODEL_MU_I ? m->mu_s : m->mu_dp)
             : 1.0;
+    if (m->model == MODEL_MU_I && m->dilatant) {
+        dilatant_return(m, s, d0, d1, t[2], d3, tau2, p, sp, lf, rho, dt);
+        return;
+    }
     if (m->model == MODEL_MU_I) {
         const double S0 = lf * m->mu_s * p;
         /* 7.: the yield friction of a particle at rest or moving (mu_s without hysteresis) */

@@ -107,6 +107,17 @@ typedef struct {
     int hysteretic;        /* mu(I) with a starting friction (constitutive.h 7.; 0: off) */
     double mu_start;       /* the friction a particle at rest must exceed to flow (hysteretic) */
     double mu_floor;       /* the lowest friction of a flowing particle, >= mu_s (hysteretic) */
+    /* the dilatant mu(I) (constitutive.h 8.; dilatant 0: off): mu = mu(I) + K (phi - phi_eq(I))
+     * and tan psi = K (phi - phi_eq(I)), phi_eq(I) = phi_c - b I, phi = rho / rho_s */
+    int dilatant;
+    double dil_k;        /* K, the dilatancy coefficient */
+    double dil_phi_c;    /* phi_c, the steady volume fraction at I -> 0 */
+    double dil_b;        /* b, the slope of phi_eq(I) */
+    double dil_rho_s;    /* rho_s, the grain density [kg/m^3] */
+    double dil_i0;       /* I_0 = xi d sqrt(rho_s), so that I = I_0 gdot / (xi sqrt(p)) */
+    double dil_rho_free; /* stress-free below this density [kg/m^3] (replaces rho_c) */
+    int dil_contracts;   /* 1: a packing looser than phi_eq(I) is weaker and compacts (Roux &
+                          * Radjai); 0: only a denser one departs from mu(I) */
 } mpm_material;
 
 typedef struct {
