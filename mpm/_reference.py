@@ -249,26 +249,26 @@ def _dilatant_return(dev, tau, p, rho, lf, s):
     flow = (tau > P * m0) & ~free
     a = G * xi * dt * np.sqrt(pp) / i0
 
-    def excess(I):
+    def excess(i_n):
         """K (phi - phi_eq(I)): the friction's and tan(psi)'s departure from mu(I)."""
-        e = K * (dphi + b * I)
+        e = K * (dphi + b * i_n)
         return e if contracts else np.maximum(e, 0.0)
 
-    def friction(I):
-        base = s["mu_s"] + (s["mu_2"] - s["mu_s"]) * I / (i0 + I)
+    def friction(i_n):
+        base = s["mu_s"] + (s["mu_2"] - s["mu_s"]) * i_n / (i0 + i_n)
         if contracts:  # the kernel floors the I = 0 part, mu_s + K (phi - phi_c), at 0
-            return m0 + (base - s["mu_s"]) + K * b * I
-        return base + excess(I)
+            return m0 + (base - s["mu_s"]) + K * b * i_n
+        return base + excess(i_n)
 
     lo, hi = np.zeros_like(p), np.where(flow, tau / np.maximum(a, 1e-300), 0.0)
     for _ in range(200):
         mid = 0.5 * (lo + hi)
         pos = tau - a * mid - P * friction(mid) > 0
         lo, hi = np.where(pos, mid, lo), np.where(pos, hi, mid)
-    I = np.where(flow, 0.5 * (lo + hi), 0.0)
-    gdot = I * xi * np.sqrt(pp) / i0
-    pn = pp + (lam + 2.0 * G / 3.0) * dt * excess(I) * gdot
-    tau_new = np.minimum(tau - a * I, lf * friction(I) * pn)
+    i_n = np.where(flow, 0.5 * (lo + hi), 0.0)
+    gdot = i_n * xi * np.sqrt(pp) / i0
+    pn = pp + (lam + 2.0 * G / 3.0) * dt * excess(i_n) * gdot
+    tau_new = np.minimum(tau - a * i_n, lf * friction(i_n) * pn)
     scale = np.where(flow, tau_new / np.where(tau > 0, tau, 1.0), 1.0)
     out = scale[:, None] * dev
     out[:, [0, 1, 3]] -= np.where(flow, pn, pp)[:, None]

@@ -12,9 +12,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from helpers import trial_stresses
-from mpm import _core
+from mpm import _core, calibration
 from mpm import _reference as ref
-from mpm import calibration
 from mpm.config import CaseError, Material
 from mpm.materials import material_settings
 
@@ -94,9 +93,9 @@ def _tau_p(stress):
     return tau, p
 
 
-def _mu_of_I(I):
+def _mu_of_I(i_n):
     i0 = XI * D * math.sqrt(RHO_S)
-    return MU_S + (MU_2 - MU_S) * I / (i0 + I)
+    return MU_S + (MU_2 - MU_S) * i_n / (i0 + i_n)
 
 
 @pytest.mark.parametrize("contracts", [True, False])
@@ -106,12 +105,12 @@ def test_steady_density_carries_mu_of_I_at_constant_pressure(contracts):
     move (tan psi = 0)."""
     s = _settings(dilatancy_contracts=contracts)
     p0, e = 800.0, 4.0
-    I = 2 * e * D / math.sqrt(p0 / RHO_S)
-    rho = RHO_S * (PHI_C - B * I)
+    i_n = 2 * e * D / math.sqrt(p0 / RHO_S)
+    rho = RHO_S * (PHI_C - B * i_n)
     out = _pure_shear(s, rho, p0, e, 6000)
     tau, p = _tau_p(out[-100:])
     assert_allclose(p, p0, rtol=1e-12)
-    assert_allclose(tau / p, _mu_of_I(I), rtol=1e-6)
+    assert_allclose(tau / p, _mu_of_I(i_n), rtol=1e-6)
 
 
 def _law_step(s, tau_prev, p_prev, rho, e, contracts=True):
@@ -124,8 +123,8 @@ def _law_step(s, tau_prev, p_prev, rho, e, contracts=True):
     tau_tr = tau_prev + 2 * G * e * DT
     phi = rho / RHO_S
 
-    def excess(I):
-        x = K * (phi - (PHI_C - B * I))
+    def excess(i_n):
+        x = K * (phi - (PHI_C - B * i_n))
         return x if contracts else max(x, 0.0)
 
     def I_of(g):
@@ -133,9 +132,9 @@ def _law_step(s, tau_prev, p_prev, rho, e, contracts=True):
 
     gdot = brentq(lambda g: tau_tr - G * DT * g - p_prev * (_mu_of_I(I_of(g)) + excess(I_of(g))),
                   0.0, tau_tr / (G * DT), xtol=1e-14, rtol=1e-14)
-    I = I_of(gdot)
-    p = p_prev + (lam + 2 * G / 3) * DT * excess(I) * gdot
-    return min(tau_tr - G * DT * gdot, (_mu_of_I(I) + excess(I)) * p), p, excess(I)
+    i_n = I_of(gdot)
+    p = p_prev + (lam + 2 * G / 3) * DT * excess(i_n) * gdot
+    return min(tau_tr - G * DT * gdot, (_mu_of_I(i_n) + excess(i_n)) * p), p, excess(i_n)
 
 
 @pytest.mark.parametrize("dphi, contracts", [(0.002, True), (-0.01, True), (-0.01, False)])
