@@ -4,7 +4,7 @@ from setuptools import Extension, setup
 
 SOURCES = ["_core_module.c", "shape.c", "p2g.c", "g2p.c", "constitutive.c", "grid.c", "boxes.c", "sort.c",
            "pressure.c", "step.c", "cloud.c", "obstacle.c",
-           "fluidity.c", "xpic.c"]
+           "fluidity.c", "xpic.c", "depth.c"]
 
 setup(
     ext_modules=[

@@ -110,8 +110,8 @@ def solve_settings(nl_tol: float | None, nl_maxit: int | None):
     original = mpm.solver.material_settings
     extra = {k: v for k, v in (("nl_tol", nl_tol), ("nl_maxit", nl_maxit)) if v is not None}
 
-    def wrapped(material):
-        return {**original(material), **extra}
+    def wrapped(material, *args):
+        return {**original(material, *args), **extra}
 
     mpm.solver.material_settings = wrapped
     try:

@@ -79,8 +79,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--warmup-time", type=float,
                        help="simulated seconds before timing (default: 20 steps; the peers use 0.02)")
     bench.add_argument("--models", default="mu_i",
-                       help="material models, comma separated: mu_i, nonlocal, mu_i_hysteretic "
-                            "(default mu_i)")
+                       help="material models, comma separated: mu_i, nonlocal, mu_i_hysteretic, "
+                            "mu_i_dilatant, mu_i_depth (default mu_i)")
     demo = sub.add_parser("demo", help="what `make demo` runs")
     demo.add_argument("--out", type=Path, default=Path("demo"))
     campaign = sub.add_parser("campaign", help="run a campaign file (default: the shipped one)")

@@ -31,8 +31,16 @@ from .run import prepare
 COLUMN_W, COLUMN_H, DOMAIN_L, DOMAIN_H = 0.2, 0.14, 1.0, 0.15
 PEERS_E, PEERS_NU, PEERS_RHO = 1.0e6, 0.3, 1600.0      # the peers' mpm_common.py
 #: The models ``collapse bench --models`` times.
-BENCH_MODELS = ("mu_i", "nonlocal", "mu_i_hysteretic")
+BENCH_MODELS = ("mu_i", "nonlocal", "mu_i_hysteretic", "mu_i_dilatant", "mu_i_depth")
 HYSTERETIC_MU_START = 0.43     # mu_i_hysteretic: 0.05 above the default mu_s (0.3819)
+#: mu_i_dilatant: Pailha & Pouliquen (2009)'s K, phi_eq(I) through the column's own packing
+#: (phi_c = critical_density / rho_s) with the DEM grains' measured slope, stress-free at 0.45
+DILATANT = {"dilatancy": 4.09, "dilatancy_phi_slope": 0.1163, "loose_fraction": 0.45}
+#: mu_i_depth: the layer-depth friction's floor with the DEM grains' h_stop law
+DEPTH = {"depth_friction": "floor", "depth_friction_rise": 0.5065, "depth_friction_length": 6.18}
+MATERIALS = {"mu_i_hysteretic": {"model": "mu_i", "mu_start": HYSTERETIC_MU_START},
+             "mu_i_dilatant": {"model": "mu_i", **DILATANT},
+             "mu_i_depth": {"model": "mu_i", **DEPTH}}
 
 
 def bench_case(n_particles: float, threads: int, pressure: str = "particle",
@@ -43,10 +51,11 @@ def bench_case(n_particles: float, threads: int, pressure: str = "particle",
     ``model`` is ``material.model``
     (``nonlocal``: the same column under the nonlocal fluidity model, for its cost next to
     mu(I)'s), or ``mu_i_hysteretic``: mu(I) with the starting friction HYSTERETIC_MU_START
-    (the hysteretic law's state array and branch, for their cost)."""
+    (the hysteretic law's state array and branch, for their cost), or ``mu_i_dilatant``:
+    the dilatant mu(I) of :data:`DILATANT` (its return, for its cost), or ``mu_i_depth``:
+    the layer-depth friction of :data:`DEPTH` (its per-step depth pass)."""
     spacing = math.sqrt(COLUMN_W * COLUMN_H / n_particles)
-    material = {"model": model} if model != "mu_i_hysteretic" else {
-        "model": "mu_i", "mu_start": HYSTERETIC_MU_START}
+    material = MATERIALS.get(model, {"model": model})
     return case_from_dict({
         "column": {"aspect": COLUMN_H / COLUMN_W, "width": COLUMN_W},
         "domain": {"length": DOMAIN_L, "height": DOMAIN_H, "cell_size": 2 * spacing,

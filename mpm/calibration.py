@@ -50,6 +50,8 @@ REFUSED_BESIDE_FROM = {
     "grain_density": "the calibrated grains' density",
     "dilatancy_phi_c": "the calibration's steady phi(I) sets it",
     "dilatancy_phi_slope": "the calibration's steady phi(I) sets it",
+    "depth_friction_rise": "the calibration's h_stop law sets it",
+    "depth_friction_length": "the calibration's h_stop law sets it",
 }
 
 
@@ -149,6 +151,7 @@ def resolve_material(values: dict) -> dict:
     # grain-scale front (comparisons/profiles.py grain_front); unless given
     out.setdefault("grain_diameter", d_cal if d is None else d)
     out.update(_dilatancy_numbers(rec, out))
+    out.update(_depth_friction_numbers(rec, out))
     out["calibration"] = f"{path} sha256:{digest}" + (f" d={values['diameter']:g}" if "diameter" in values else "")
     return out
 
@@ -174,3 +177,22 @@ def _dilatancy_numbers(rec: dict, out: dict) -> dict:
                                    "flow to take it from; give it")
         numbers["loose_fraction"] = min(steady)
     return numbers
+
+
+def _depth_friction_numbers(rec: dict, out: dict) -> dict:
+    """With ``depth_friction`` in ``out``: the h_stop law's rise tan_2 - tan_1 and length L
+    (in d) from the record's fit of the stopping angles (``mu_s_stop``, the law the material's
+    mu_s comes from)."""
+    if out.get("depth_friction", "off") == "off":
+        return {}
+    try:
+        law = rec["fit"]["mu_s_stop"]
+        if law.get("form", "exponential") != "exponential":
+            raise CalibrationError("material.depth_friction", "the calibration's h_stop law is "
+                                   f"{law['form']!r}; the layer-depth friction is built for "
+                                   "Pouliquen's exponential form")
+        return {"depth_friction_rise": float(law["tan_2"]) - float(law["tan_1"]),
+                "depth_friction_length": float(law["L"])}
+    except (ValueError, KeyError, TypeError) as exc:
+        raise CalibrationError("material.from", f"the calibration record has no h_stop law "
+                               f"({exc})") from None

@@ -22,6 +22,8 @@ GEOMETRIES = ("plane", "axisym")
 MODELS = ("mu_i", "drucker_prager", "elastic", "nonlocal")
 #: The nonlocal model's fluidity equations (``material.nonlocal_form``; mpm/src/fluidity.h).
 NONLOCAL_FORMS = ("steady", "dynamic")
+#: The layer-depth friction's forms (``material.depth_friction``; mpm/src/constitutive.h 9.).
+DEPTH_FRICTIONS = ("off", "shift", "floor")
 BASES = ("no-slip", "coulomb", "free-slip")
 GATES = ("instant", "closed", "lift")
 SHAPES = ("linear", "quadratic", "gimp", "cpdi")
@@ -161,6 +163,20 @@ class Material:
     packing looser than phi_eq(I) is weaker by K (phi_eq - phi) and compacts under shear);
     False, only a denser packing departs from mu(I) (stronger and dilating), a looser one
     follows the plain mu(I) without volume change (constitutive.h 8.)."""
+    depth_friction: str = "off"
+    """The layer-depth friction (``model = "mu_i"``, without the hysteretic or dilatant
+    options): with dmu = depth_friction_rise exp(-h / (depth_friction_length d)), h the depth
+    of the material at the particle's x above the base, ``shift`` raises mu_s and mu_2 by dmu
+    and ``floor`` makes the friction max(mu(I), mu_s + dmu) (Pouliquen & Forterre 2002's
+    static branch under the dynamic one); either way a layer of depth h stops at Pouliquen
+    (1999)'s tan theta_stop(h) (mpm/src/constitutive.h 9., mpm/src/depth.c). ``off``: none.
+    A phenomenological law: a layer's depth, not a local state, sets it."""
+    depth_friction_rise: float | None = None
+    """tan_2 - tan_1 of the h_stop law (required with depth_friction; with ``from =
+    "calibration"`` the grains' h_stop fit)."""
+    depth_friction_length: float | None = None
+    """L of the h_stop law, in grain diameters d = grain_diameter (required with
+    depth_friction; with ``from = "calibration"`` the grains' h_stop fit)."""
     calibration: str | None = None
     """The DEM calibration the numbers came from (``from``, see mpm/calibration.py), or None."""
 
@@ -192,6 +208,26 @@ class Material:
         _in_range("material.nonlocal_amplitude", self.nonlocal_amplitude, 0.0, 100.0)
         self._validate_hysteresis()
         self._validate_dilatancy()
+        self._validate_depth_friction()
+
+    def _validate_depth_friction(self):
+        keys = ("depth_friction_rise", "depth_friction_length")
+        _choice("material.depth_friction", self.depth_friction, DEPTH_FRICTIONS)
+        if self.depth_friction == "off":
+            for key in keys:
+                if getattr(self, key) is not None:
+                    raise CaseError(f"material.{key}", "applies only with material.depth_friction "
+                                    "'shift' or 'floor'; set it or remove this key")
+            return
+        if self.model != "mu_i" or self.hysteretic or self.dilatancy is not None:
+            raise CaseError("material.depth_friction", "applies to the plain mu_i model (not "
+                            "nonlocal, hysteretic or dilatant); remove it or the other option")
+        for key in keys:
+            if getattr(self, key) is None:
+                raise CaseError(f"material.{key}", "is required with material.depth_friction "
+                                '(the h_stop law; from = "calibration" sets it)')
+        _in_range("material.depth_friction_rise", self.depth_friction_rise, 0.0, 10.0)
+        _in_range("material.depth_friction_length", self.depth_friction_length, 0.0, 1e3, True)
 
     def _validate_dilatancy(self):
         _positive("material.grain_density", self.grain_density)

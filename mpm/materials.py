@@ -17,11 +17,14 @@ YIELD_SHAPE_CODES = codes("YIELD_SHAPE", YIELD_SHAPES)
 NL_FORM_CODES = codes("NL_FORM", NONLOCAL_FORMS)
 
 
-def material_settings(material: Material) -> dict:
+def material_settings(material: Material, particle_spacing: float = 0.0) -> dict:
     """The material part of the settings dict: model code, moduli, mu(I) and DP values, and
     the nonlocal model's ``nl_k`` = (A d)^2 [m^2] (``mpm/src/fluidity.h``), and the hysteretic
     mu(I)'s ``mu_start`` and ``mu_floor`` (``mpm/src/constitutive.h`` 7.) when it is on, and
-    the dilatant mu(I)'s ``dil_*`` (constitutive.h 8.; I_0 = xi d sqrt(rho_s)) when it is on."""
+    the dilatant mu(I)'s ``dil_*`` (constitutive.h 8.; I_0 = xi d sqrt(rho_s)) when it is on,
+    and the layer-depth friction's ``df_*`` (constitutive.h 9., mpm/src/depth.c: its length
+    L d in metres, and half the ``particle_spacing`` [m] above the highest particle as the
+    top of a column) when it is on."""
     hysteresis = {} if not material.hysteretic else {
         "mu_start": material.mu_start,
         "mu_floor": material.mu_s if material.mu_floor is None else material.mu_floor}
@@ -33,7 +36,12 @@ def material_settings(material: Material) -> dict:
         "dil_i0": material.xi * material.grain_diameter * math.sqrt(material.grain_density),
         "dil_rho_free": material.loose_fraction * material.grain_density,
         "dil_contracts": int(material.dilatancy_contracts)}
-    return {**hysteresis, **dilatancy,
+    depth = {} if material.depth_friction == "off" else {
+        "df_rise": material.depth_friction_rise,
+        "df_len": material.depth_friction_length * material.grain_diameter,
+        "df_half": 0.5 * particle_spacing,
+        "df_floor": int(material.depth_friction == "floor")}
+    return {**hysteresis, **dilatancy, **depth,
         "model": MATERIALS[material.model],
         "G": material.shear_modulus,
         "lam": material.lame_lambda,

@@ -137,7 +137,7 @@ def prepare(case: Case) -> Prepared:
                      gate_speed=gate_speed, damping=sol.damping, threads=sol.threads,
                      sort_every=sol.sort_every, pressure=sol.pressure,
                      step_order=sol.step_order, xpic_order=sol.xpic_order, xpic_every=xpic_every,
-                     **obstacle_settings(case, grid, L0))
+                     particle_spacing=spacing, **obstacle_settings(case, grid, L0))
     t_end = sol.t_end if sol.t_end is not None else 10.0 * tau_c
     series_dt = case.output.series_dt if case.output.series_dt is not None else tau_c / 20.0
     check_times(case, dt, t_end, series_dt)

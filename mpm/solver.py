@@ -86,7 +86,8 @@ class Simulation:
                  damping: float = 0.0, local_damping: float = 0.0, threads: int = 1, sort_every: int = 50,
                  pressure: str = "particle", step_order: str = "usl", obstacle_x: float = math.inf,
                  obstacle_top: float = math.inf, obstacle_friction: str = "frictionless",
-                 obstacle_mu: float = 0.0, xpic_order: int = 0, xpic_every: int = 1):
+                 obstacle_mu: float = 0.0, xpic_order: int = 0, xpic_every: int = 1,
+                 particle_spacing: float = 0.0):
         limit = stable_dt(material, grid.h)
         if not dt > 0 or dt > limit:
             raise ValueError(f"solver.dt = {dt:.4g} s exceeds the stable limit h / c_p = {limit:.4g} s "
@@ -121,7 +122,8 @@ class Simulation:
         self.dt = float(dt)
         self.threads = int(threads)
         self.settings = {
-            **grid.settings(), **material_settings(material), "transfer": TRANSFER_CODES[transfer],
+            **grid.settings(), **material_settings(material, particle_spacing),
+            "transfer": TRANSFER_CODES[transfer],
             "base": BASE_CODES[base], "base_mu": float(base_friction),
             "x_lo": 0.0, "x_hi": grid.length, "y_lo": 0.0, "y_hi": grid.height,
             "gate_x": float(gate_x), "gate_y0": -math.inf if gate_speed == 0 else 0.0,

@@ -200,6 +200,31 @@ static int parse_dilatancy(PyObject *s, mpm_material *m)
     return 0;
 }
 
+/* the layer-depth friction's optional keys (constitutive.h 9.; df_rise absent: off) */
+static int parse_depth_friction(PyObject *s, mpm_material *m)
+{
+    m->depth_friction = 0;
+    m->df_rise = m->df_len = m->df_half = 0.0;
+    m->df_floor = 0;
+    if (PyDict_GetItemString(s, "df_rise") == NULL) return 0;
+    if (get_double(s, "df_rise", &m->df_rise) || get_double(s, "df_len", &m->df_len)
+        || get_double(s, "df_half", &m->df_half) || get_int(s, "df_floor", &m->df_floor))
+        return -1;
+    if (!(m->df_rise >= 0.0 && m->df_len > 0.0 && m->df_half >= 0.0)) {
+        PyErr_Format(PyExc_ValueError,
+                     "settings need df_rise >= 0, df_len > 0 and df_half >= 0, got %g, %g, %g",
+                     m->df_rise, m->df_len, m->df_half);
+        return -1;
+    }
+    if (m->model != MODEL_MU_I || m->hysteretic || m->dilatant) {
+        PyErr_SetString(PyExc_ValueError,
+                        "the layer-depth friction applies to the plain mu(I) only");
+        return -1;
+    }
+    m->depth_friction = 1;
+    return 0;
+}
+
 static int parse_material(PyObject *s, mpm_material *m)
 {
     return get_int(s, "model", &m->model) || get_double(s, "G", &m->G)
@@ -208,6 +233,7 @@ static int parse_material(PyObject *s, mpm_material *m)
                    || get_double(s, "xi", &m->xi) || get_double(s, "mu_dp", &m->mu_dp)
                    || get_double(s, "c_dp", &m->c_dp) || parse_yield_shape(s, m)
                    || parse_nonlocal(s, m) || parse_hysteresis(s, m) || parse_dilatancy(s, m)
+                   || parse_depth_friction(s, m)
                ? -1
                : 0;
 }
@@ -273,8 +299,9 @@ static int parse_particles(PyObject *tup, mpm_particles *p)
     }
     const npy_intp n = PyArray_DIM((PyArrayObject *)first, 0);
     p->n = n;
-    p->F = NULL; /* p_F is optional: without it F is not tracked */
-    p->g = NULL; /* the NGF fluidity comes separately (parse_fluidity) */
+    p->F = NULL;   /* p_F is optional: without it F is not tracked */
+    p->g = NULL;   /* the NGF fluidity comes separately (parse_fluidity) */
+    p->dmu = NULL; /* the step loop's own scratch (depth.c) */
     return (p->x = checked(first, "p_x", n, 2))
                    && (p->v = checked(PyTuple_GET_ITEM(tup, 1), "p_v", n, 2))
                    && (p->stress = checked(PyTuple_GET_ITEM(tup, 2), "p_stress", n, 4))
@@ -503,11 +530,11 @@ static PyObject *py_g2p(PyObject *self, PyObject *args)
 
 static PyObject *py_stress_update(PyObject *self, PyObject *args)
 {
-    PyObject *s_obj, *l_obj, *h_obj, *r_obj, *s, *pg_obj = NULL;
+    PyObject *s_obj, *l_obj, *h_obj, *r_obj, *s, *pg_obj = NULL, *dmu_obj = NULL;
     mpm_material m;
     double dt;
-    if (!PyArg_ParseTuple(args, "OOOOO!|O", &s_obj, &l_obj, &h_obj, &r_obj, &PyDict_Type, &s,
-                          &pg_obj)
+    if (!PyArg_ParseTuple(args, "OOOOO!|OO", &s_obj, &l_obj, &h_obj, &r_obj, &PyDict_Type, &s,
+                          &pg_obj, &dmu_obj)
         || parse_material(s, &m) || get_double(s, "dt", &dt))
         return NULL;
     if (!PyArray_Check(s_obj) || PyArray_NDIM((PyArrayObject *)s_obj) != 2) {
@@ -521,9 +548,14 @@ static PyObject *py_stress_update(PyObject *self, PyObject *args)
         || !(rho = checked(r_obj, "rho", n, 0))
         || (m.hysteretic && parse_fluidity(pg_obj, &m, &pg)))
         return NULL;
+    /* the layer-depth friction of each particle (constitutive.h 9.), when given */
+    double *dmu = NULL;
+    if (dmu_obj != NULL && dmu_obj != Py_None && !(dmu = checked(dmu_obj, "p_dmu", n, 0)))
+        return NULL;
     double *g_state = pg.g;
-    Py_BEGIN_ALLOW_THREADS for (npy_intp i = 0; i < n; i++) mpm_stress_update(
-        &m, st + 4 * i, L + 4 * i, hoop[i], rho[i], dt, g_state ? g_state + i : NULL);
+    Py_BEGIN_ALLOW_THREADS for (npy_intp i = 0; i < n; i++)
+        mpm_stress_update(&m, st + 4 * i, L + 4 * i, hoop[i], rho[i], dt,
+                          g_state ? g_state + i : NULL, dmu ? dmu[i] : 0.0);
     Py_END_ALLOW_THREADS Py_RETURN_NONE;
 }
 
@@ -554,6 +586,33 @@ static PyObject *py_pressure_average(PyObject *self, PyObject *args)
         PyErr_Format(PyExc_ValueError, "particle %zd is not inside the grid", (Py_ssize_t)bad);
         return NULL;
     }
+    Py_RETURN_NONE;
+}
+
+/* depth_friction(particles, settings, p_dmu (n,)): the layer-depth friction of each particle
+ * (depth.c) into p_dmu, for the tests */
+static PyObject *py_depth_friction(PyObject *self, PyObject *args)
+{
+    PyObject *ptup, *s, *dmu_obj;
+    mpm_grid g;
+    mpm_material m;
+    mpm_bc bc;
+    mpm_particles p;
+    int threads;
+    if (!PyArg_ParseTuple(args, "OO!O", &ptup, &PyDict_Type, &s, &dmu_obj)
+        || parse_particles(ptup, &p) || parse_grid(s, &g) || parse_material(s, &m)
+        || parse_bc(s, &bc) || parse_threads(s, &threads))
+        return NULL;
+    if (!m.depth_friction) {
+        PyErr_SetString(PyExc_ValueError, "the settings have no layer-depth friction (df_rise)");
+        return NULL;
+    }
+    if ((p.dmu = checked(dmu_obj, "p_dmu", p.n, 0)) == NULL) return NULL;
+    if (threads > 256) threads = 256;
+    double *top = PyMem_RawMalloc(sizeof(double) * (size_t)g.nx * (size_t)threads);
+    if (top == NULL) return PyErr_NoMemory();
+    Py_BEGIN_ALLOW_THREADS mpm_depth_friction(&g, &m, &bc, &p, top, threads);
+    Py_END_ALLOW_THREADS PyMem_RawFree(top);
     Py_RETURN_NONE;
 }
 
@@ -700,9 +759,13 @@ static PyMethodDef methods[] = {
     {"g2p", py_g2p, METH_VARARGS,
      "g2p(particles, g_node, settings[, phase[, p_g]]) -> (status, bad) (p_g: the hysteretic "
      "mu(I)'s state, required with it)"},
+    {"depth_friction", py_depth_friction, METH_VARARGS,
+     "depth_friction(particles, settings, p_dmu) in place: each particle's layer-depth friction "
+     "(mpm/src/depth.c)"},
     {"stress_update", py_stress_update, METH_VARARGS,
-     "stress_update(stress (n,4), L (n,4), hoop_rate (n,), rho (n,), settings[, p_g (n,)]) in "
-     "place (p_g: the hysteretic mu(I)'s state, required with it)"},
+     "stress_update(stress (n,4), L (n,4), hoop_rate (n,), rho (n,), settings[, p_g (n,)[, "
+     "p_dmu (n,)]]) in place (p_g: the hysteretic mu(I)'s state, required with it; p_dmu: the "
+     "layer-depth friction of each particle)"},
     {"cloud_components", py_cloud_components, METH_VARARGS,
      "cloud_components(p_x, r) -> (labels, n): components of points linked at distance <= r"},
     {"band_blocks", py_band_blocks, METH_VARARGS,

@@ -3,7 +3,7 @@
 #include "constitutive.h"
 
 void mpm_stress_update(const mpm_material *m, double s[4], const double L[4], double hoop_rate,
-                       double rho, double dt, double *g)
+                       double rho, double dt, double *g, double dmu)
 {
-    stress_update_inline(m, s, L, hoop_rate, rho, dt, g);
+    stress_update_inline(m, s, L, hoop_rate, rho, dt, g, dmu);
 }

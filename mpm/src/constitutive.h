@@ -57,6 +57,13 @@
  * response to it, p = p_tr + K_bulk dt tan(psi) gdot (K_bulk = lambda + 2 G / 3), and tau =
  * min(tau_tr - a I, lf mu p): the return is first-order accurate in dt in the volumetric part. The
  * stress-free density is dil_rho_free, not rho_c: a dilatant packing flows connected below phi_c.
+ * 9. Layer-depth friction (m->depth_friction, the plain mu(I) only): mu_s and mu_2 are both
+ *    raised by dmu = df_rise exp(-h / df_len), h the depth of the material at the particle
+ *    (depth.c), so that a layer of depth h stops at Pouliquen (1999)'s tan theta_stop(h)
+ *    = mu_s + df_rise exp(-h / (L d)). With df_floor the law is instead max(mu(I),
+ *    mu_s + dmu): the stopping friction of the layer floors the flowing one (Pouliquen &
+ *    Forterre 2002's static branch below their dynamic one). The caller passes dmu (0
+ *    without it).
  */
 #ifndef MPM_CONSTITUTIVE_H
 #define MPM_CONSTITUTIVE_H
@@ -147,7 +154,7 @@ static inline void dilatant_return(const mpm_material *m, double s[4], double d0
 }
 
 MPM_HOT void stress_update_inline(const mpm_material *m, double s[4], const double L[4],
-                                  double hoop_rate, double rho, double dt, double *g)
+                                  double hoop_rate, double rho, double dt, double *g, double dmu)
 {
     const double dxx = L[0], dyy = L[3], dxy = 0.5 * (L[1] + L[2]), dzz = hoop_rate;
     const double w = 0.5 * (L[1] - L[2]); /* W_xy */
@@ -192,16 +199,20 @@ MPM_HOT void stress_update_inline(const mpm_material *m, double s[4], const doub
         return;
     }
     if (m->model == MODEL_MU_I) {
-        const double S0 = lf * m->mu_s * p;
+        /* 9.: the layer-depth friction raises mu_s and mu_2 alike, or (df_floor) floors
+         * the friction at mu_s + dmu (dmu = 0 without it) */
+        const double shift = m->df_floor ? 0.0 : dmu;
+        const double S0 = lf * (m->mu_s + shift) * p, Sd = lf * (m->mu_s + dmu) * p;
         /* 7.: the yield friction of a particle at rest or moving (mu_s without hysteresis) */
-        const double Sy = hyst ? lf * (*g == 0.0 ? m->mu_start : m->mu_floor) * p : S0;
+        const double Sy = hyst ? lf * (*g == 0.0 ? m->mu_start : m->mu_floor) * p : Sd;
         if (tau2 > Sy * Sy) {
             const double tau_tr = sqrt(tau2);
-            const double S2 = lf * m->mu_2 * p;
+            const double S2 = lf * (m->mu_2 + shift) * p;
             const double alpha = m->G * m->xi * dt * sp;
             const double bq = alpha + S2 - tau_tr;
             const double B = 0.5 * (-bq + sqrt(bq * bq + 4.0 * alpha * (tau_tr - S0)));
             double tau = tau_tr - B;
+            if (m->df_floor && tau < Sd) tau = Sd; /* 9.: the floor */
             if (hyst) {
                 const double Sf = lf * m->mu_floor * p;
                 if (tau < Sf) tau = Sf;

@@ -230,7 +230,8 @@ MPM_HOT int particle_update(const mpm_grid *g, const mpm_material *mat, mpm_part
         p->J[i] *= det * (1.0 + dt * hoop_rate);
         if (p->F) deform_update(p->F + P_F_COLS * i, L, hoop_rate, dt);
         const double rho = p->mass[i] / (p->J[i] * p->vol0[i]);
-        stress_update_inline(mat, p->stress + 4 * i, L, hoop_rate, rho, dt, p->g ? p->g + i : NULL);
+        stress_update_inline(mat, p->stress + 4 * i, L, hoop_rate, rho, dt, p->g ? p->g + i : NULL,
+                             p->dmu ? p->dmu[i] : 0.0);
     }
     const double *s = p->stress + 4 * i;
     /* one sum carries any NaN or infinity of its terms */
@@ -410,7 +411,8 @@ static int phase_update(const mpm_grid *g, const mpm_material *mat, mpm_particle
         p->J[i] *= det * (1.0 + dt * hoop_rate);
         if (p->F) deform_update(p->F + P_F_COLS * i, L, hoop_rate, dt);
         const double rho = p->mass[i] / (p->J[i] * p->vol0[i]);
-        stress_update_inline(mat, s, L, hoop_rate, rho, dt, p->g ? p->g + i : NULL);
+        stress_update_inline(mat, s, L, hoop_rate, rho, dt, p->g ? p->g + i : NULL,
+                             p->dmu ? p->dmu[i] : 0.0);
     }
     const double all = vp[0] + vp[1] + p->J[i] + s[0] + s[1] + s[2] + s[3];
     if (!isfinite(all) || !(p->J[i] > 0.0)) return STATUS_NONFINITE;

@@ -118,6 +118,14 @@ typedef struct {
     double dil_rho_free; /* stress-free below this density [kg/m^3] (replaces rho_c) */
     int dil_contracts;   /* 1: a packing looser than phi_eq(I) is weaker and compacts (Roux &
                           * Radjai); 0: only a denser one departs from mu(I) */
+    /* the layer-depth friction (constitutive.h 9., depth.c; depth_friction 0: off): mu(I) +
+     * df_rise exp(-h / df_len), h the material's depth above the base at the particle's x */
+    int depth_friction;
+    double df_rise; /* tan_2 - tan_1 of Pouliquen's h_stop law */
+    double df_len;  /* L d [m] */
+    int df_floor;   /* 0: mu(I) + dmu; 1: max(mu(I), mu_s + dmu) */
+    double df_half; /* half a particle spacing [m]: the top of a column is its highest
+                     * particle plus this */
 } mpm_material;
 
 typedef struct {
@@ -149,8 +157,10 @@ typedef struct {
 typedef struct {
     ptrdiff_t n;
     double *x, *v, *stress, *mass, *vol0, *J, *C;
-    double *F; /* (n, 5) or NULL (g2p.c: F_{n+1} = (I + dt L) F_n, as J) */
-    double *g; /* granular fluidity [1/s] (MODEL_NONLOCAL; NULL for the other models) */
+    double *F;   /* (n, 5) or NULL (g2p.c: F_{n+1} = (I + dt L) F_n, as J) */
+    double *g;   /* granular fluidity [1/s] (MODEL_NONLOCAL; NULL for the other models) */
+    double *dmu; /* the layer-depth friction of each particle (depth.c; NULL: none), the
+                  * step loop's scratch, refilled every step */
 } mpm_particles;
 #define P_F_COLS 5 /* doubles of p_F per particle */
 
@@ -263,7 +273,7 @@ void mpm_obstacle_node(const mpm_grid *g, const mpm_bc *bc, const double *g_node
 /* constitutive.c: stress update of one particle from its velocity gradient; g its state
  * under the hysteretic mu(I) (constitutive.h 7.; NULL otherwise) */
 void mpm_stress_update(const mpm_material *m, double s[4], const double L[4], double hoop_rate,
-                       double rho, double dt, double *g);
+                       double rho, double dt, double *g, double dmu);
 
 /* g2p.c: gather velocities, move particles, update J and stress; returns STATUS_* */
 int mpm_g2p(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc, mpm_particles *p,
@@ -335,6 +345,8 @@ void mpm_xpic_apply(const mpm_xpic *x, mpm_particles *p, int nt);
  * stress update (pressure.c). xpic > 0 replaces the FLIP/PIC blend by XPIC(xpic) (flip
  * must be 1; xpic.c) on the steps whose index k = round(t0 / dt) + step is a multiple of
  * xpic_every >= 1 (1: every step), pure FLIP on the others; 0 keeps the blend. */
+void mpm_depth_friction(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc,
+                        mpm_particles *p, double *top, int nt); /* depth.c */
 int mpm_advance(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc, mpm_particles *p,
                 double *g_node, double *g_work, double t0, double dt, double flip, long n_steps,
                 int threads, int sort_every, int pressure, int order, int xpic, long xpic_every,

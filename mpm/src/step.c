@@ -121,10 +121,24 @@ int mpm_advance(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc, mpm_
         }
         fl_work[0] = 0.0; /* no nodal fluidity yet: the first step projects p->g */
     }
+    /* the layer-depth friction (depth.c): each particle's shift, then the column tops */
+    double *df_work = NULL;
+    if (m->depth_friction) {
+        df_work = malloc(sizeof(double) * ((size_t)p->n + (size_t)nt * (size_t)g->nx));
+        if (df_work == NULL) {
+            free(c_work);
+            free(fl_work);
+            *steps_done = 0;
+            return STATUS_NO_MEMORY;
+        }
+        p->dmu = df_work;
+    }
     mpm_xpic xp = {0, NULL, NULL, NULL, NULL, NULL};
     if (xpic > 0 && mpm_xpic_init(&xp, g, p->n, xpic) != 0) {
         free(c_work);
         free(fl_work);
+        free(df_work);
+        p->dmu = NULL;
         *steps_done = 0;
         return STATUS_NO_MEMORY;
     }
@@ -137,6 +151,8 @@ int mpm_advance(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc, mpm_
             mpm_xpic_free(&xp);
             free(c_work);
             free(fl_work);
+            free(df_work);
+            p->dmu = NULL;
             *steps_done = 0;
             return STATUS_NO_MEMORY;
         }
@@ -156,6 +172,7 @@ int mpm_advance(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc, mpm_
             mpm_sort_by_cell(g, p, &sorter, nt);
             mpm_particle_boxes(g, p, nt, tbox, bbox);
         }
+        if (df_work != NULL) mpm_depth_friction(g, m, &now, p, df_work + p->n, nt);
         mpm_box active = box_empty();
         for (int t = 0; t < nt; t++) active = box_union(active, tbox[t]);
         mpm_box region = mpm_region_with_mirrors(g, &now, active);
@@ -236,6 +253,8 @@ int mpm_advance(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc, mpm_
     mpm_xpic_free(&xp);
     free(c_work);
     free(fl_work);
+    free(df_work);
+    p->dmu = NULL;
     if (sorting) {
         if (*bad >= 0) *bad = sorter.order[*bad];
         mpm_unsort(p, &sorter, nt);
