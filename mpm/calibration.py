@@ -171,7 +171,7 @@ def _dilatancy_numbers(rec: dict, out: dict) -> dict:
     except (ValueError, KeyError, TypeError) as exc:
         raise CalibrationError("material.from", f"the calibration record has no grain density "
                                f"or steady phi(I) ({exc})") from None
-    if "loose_fraction" not in out:
+    if "loose_fraction" not in out and out.get("dilatancy_volume", "plastic") == "plastic":
         if not steady:
             raise CalibrationError("material.loose_fraction", "the calibration has no steady "
                                    "flow to take it from; give it")

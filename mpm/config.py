@@ -24,6 +24,8 @@ MODELS = ("mu_i", "drucker_prager", "elastic", "nonlocal")
 NONLOCAL_FORMS = ("steady", "dynamic")
 #: The layer-depth friction's forms (``material.depth_friction``; mpm/src/constitutive.h 9.).
 DEPTH_FRICTIONS = ("off", "shift", "floor")
+#: Where the dilatant mu(I)'s dilation goes (``material.dilatancy_volume``; constitutive.h 8.).
+DILATANCY_VOLUMES = ("plastic", "state")
 BASES = ("no-slip", "coulomb", "free-slip")
 GATES = ("instant", "closed", "lift")
 SHAPES = ("linear", "quadratic", "gimp", "cpdi")
@@ -158,6 +160,13 @@ class Material:
     """The volume fraction below which the dilatant mu(I) is stress-free (required with it;
     it replaces critical_density there, since a dilatant packing flows connected below phi_c):
     with ``from = "calibration"`` the loosest steady flow of the calibration."""
+    dilatancy_volume: str = "plastic"
+    """Where the dilatant mu(I)'s dilation goes: ``plastic``, into the continuum's volume
+    (phi = rho / rho_s; the pressure takes the elastic response to it; stress-free below
+    ``loose_fraction``); ``state``, into a memory of the packing carried by each particle
+    (phi starts at density / grain_density, the settled packing, and relaxes as the dilation
+    would move it), while the continuum stays isochoric and stress-free below
+    critical_density as in the plain mu(I) (constitutive.h 8.)."""
     dilatancy_contracts: bool = True
     """The dilatant mu(I) on the loose side: True, Roux & Radjai's law on both sides (a
     packing looser than phi_eq(I) is weaker by K (phi_eq - phi) and compacts under shear);
@@ -248,6 +257,13 @@ class Material:
             raise CaseError("material.dilatancy", "does not combine with the hysteretic mu(I) "
                             "(material.mu_start); remove one of them")
         _in_range("material.dilatancy", self.dilatancy, 0.0, 100.0)
+        _choice("material.dilatancy_volume", self.dilatancy_volume, DILATANCY_VOLUMES)
+        if self.packing_state:
+            if self.loose_fraction is not None:
+                raise CaseError("material.loose_fraction", "does not apply with "
+                                "dilatancy_volume 'state' (the continuum stays isochoric and "
+                                "is stress-free below critical_density); remove it")
+            keys = keys[:2]
         for key in keys[1:]:
             if getattr(self, key) is None:
                 raise CaseError(f"material.{key}", "is required with material.dilatancy (the "
@@ -256,7 +272,13 @@ class Material:
         phi_max = self.density / self.grain_density
         _in_range("material.dilatancy_phi_c", self.phi_eq_0, 0.0, 1.0)
         _in_range("material.dilatancy_phi_slope", self.dilatancy_phi_slope, 0.0, 10.0)
-        _in_range("material.loose_fraction", self.loose_fraction, 0.0, min(phi_max, 1.0))
+        if not self.packing_state:
+            _in_range("material.loose_fraction", self.loose_fraction, 0.0, min(phi_max, 1.0))
+
+    @property
+    def packing_state(self) -> bool:
+        """True for the dilatant mu(I) with its packing as a particle state."""
+        return self.dilatancy is not None and self.dilatancy_volume == "state"
 
     @property
     def phi_eq_0(self) -> float:

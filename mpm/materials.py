@@ -34,8 +34,10 @@ def material_settings(material: Material, particle_spacing: float = 0.0) -> dict
         "dil_b": material.dilatancy_phi_slope,
         "dil_rho_s": material.grain_density,
         "dil_i0": material.xi * material.grain_diameter * math.sqrt(material.grain_density),
-        "dil_rho_free": material.loose_fraction * material.grain_density,
-        "dil_contracts": int(material.dilatancy_contracts)}
+        "dil_rho_free": 0.0 if material.packing_state else
+        material.loose_fraction * material.grain_density,
+        "dil_contracts": int(material.dilatancy_contracts),
+        "dil_state": int(material.packing_state)}
     depth = {} if material.depth_friction == "off" else {
         "df_rise": material.depth_friction_rise,
         "df_len": material.depth_friction_length * material.grain_diameter,

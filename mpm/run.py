@@ -241,6 +241,9 @@ def settle(prepared: Prepared) -> dict:
         # the settled column is a packing at rest (constitutive.h 7.): the plastic and
         # stress-free steps of the settle bring it to equilibrium, they are not a flow
         sim.p_g[:] = 0.0
+    if case.material.packing_state:
+        # the dilatant mu(I)'s packing state: the settled packing, whatever the settle moved
+        sim.p_g[:] = case.material.density / case.material.grain_density
     sim.t, sim.steps = 0.0, 0
     return record
 

@@ -147,6 +147,8 @@ class Simulation:
         # particle at rest at the start; None for the others
         self.p_g = (np.zeros(particles.n)
                     if material.model == "nonlocal" or material.hysteretic else None)
+        if material.packing_state:   # the dilatant mu(I)'s packing: the settled one at the start
+            self.p_g = np.full(particles.n, material.density / material.grain_density)
         self.t = 0.0
         self.steps = 0
         self.ke_max = 0.0       # the largest grid kinetic energy of the last advance

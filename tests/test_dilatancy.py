@@ -202,3 +202,66 @@ def test_calibration_sets_the_measured_numbers():
         with pytest.raises(calibration.CalibrationError) as err:
             calibration.resolve_material({"from": "calibration", "dilatancy": 4.0, key: 0.1})
         assert err.value.key == f"material.{key}"
+
+
+def _state_shear(s, phi0, rho, p0, e, steps):
+    """Pure shear at the fixed density rho with the packing state g (dilatancy_volume =
+    "state"), from the isotropic p0 and g = phi0: (stress, g) after each step."""
+    stress = np.array([[-p0, -p0, 0.0, -p0]])
+    g = np.array([phi0])
+    L = np.array([[e, 0.0, 0.0, -e]])
+    out, gs = np.empty((steps, 4)), np.empty(steps)
+    for k in range(steps):
+        _core.stress_update(stress, L, np.zeros(1), np.array([rho]), s, g)
+        out[k], gs[k] = stress[0], g[0]
+    return out, gs
+
+
+def test_packing_state_softens_at_constant_pressure_to_the_steady_law():
+    """With the packing as a state (the continuum isochoric), a settled packing denser than
+    phi_eq(I) is sheared at a constant pressure: each step is the law written out (friction
+    mu(I) + K (g - phi_eq(I))_+, g relaxing by -g tan(psi) gdot dt), g falls to phi_eq(I) of
+    the flow and the friction to mu(I)."""
+    from scipy.optimize import brentq
+    s = _settings(dilatancy_volume="state", dilatancy_contracts=False, loose_fraction=None)
+    G, K = s["G"], s["dil_k"]
+    p0, e, phi0 = 800.0, 4.0, 0.562
+    out, gs = _state_shear(s, phi0, 1377.0, p0, e, 250000)   # 4 strain units
+    tau, p = _tau_p(out)
+    assert_allclose(p, p0, rtol=1e-10)   # unmoved but for round-off over 250,000 steps
+    yielded = np.nonzero(np.abs(np.diff(tau)) < 0.9 * 2 * G * e * DT)[0]
+    assert yielded.size > 1000
+    for k in (yielded[2] + 1, yielded[50] + 1, yielded[500] + 1):
+        tau_tr, g = tau[k - 1] + 2 * G * e * DT, gs[k - 1]
+
+        def excess(gdot):
+            return K * max(0.0, g - (PHI_C - B * gdot * D / math.sqrt(p0 / RHO_S)))
+
+        def law(gdot):
+            return _mu_of_I(gdot * D / math.sqrt(p0 / RHO_S)) + excess(gdot)
+
+        gdot = brentq(lambda x: tau_tr - G * DT * x - p0 * law(x), 0.0, tau_tr / (G * DT),
+                      xtol=1e-14, rtol=1e-14)
+        assert_allclose([tau[k], gs[k]], [p0 * law(gdot), g * (1 - DT * excess(gdot) * gdot)],
+                        rtol=1e-9)
+    assert gs[yielded[2]] > PHI_C
+    I_flow = 2 * e * D / math.sqrt(p0 / RHO_S)
+    assert_allclose(gs[-1], PHI_C - B * I_flow, rtol=1e-4)
+    assert_allclose(tau[-1] / p[-1], _mu_of_I(I_flow), rtol=1e-4)
+
+
+def test_packing_state_needs_its_array_and_no_loose_fraction():
+    s = _settings(dilatancy_volume="state", loose_fraction=None)
+    stress = np.array([[-800.0, -800.0, 0.0, -800.0]])
+    with pytest.raises(ValueError, match="state array"):
+        _core.stress_update(stress, np.zeros((1, 4)), np.zeros(1), np.array([1377.0]), s)
+    with pytest.raises(CaseError) as err:
+        _material(dilatancy_volume="state").validate()
+    assert err.value.key == "material.loose_fraction"
+    with pytest.raises(CaseError) as err:
+        _material(dilatancy_volume="volume").validate()
+    assert err.value.key == "material.dilatancy_volume"
+    out = calibration.resolve_material({"from": "calibration", "dilatancy": 4.0,
+                                        "dilatancy_volume": "state"})
+    assert "loose_fraction" not in out
+    Material(**out).validate()

@@ -184,6 +184,9 @@ static int parse_dilatancy(PyObject *s, mpm_material *m)
         || get_double(s, "dil_i0", &m->dil_i0) || get_double(s, "dil_rho_free", &m->dil_rho_free)
         || get_int(s, "dil_contracts", &m->dil_contracts))
         return -1;
+    m->dil_state = 0;
+    if (PyDict_GetItemString(s, "dil_state") != NULL && get_int(s, "dil_state", &m->dil_state))
+        return -1;
     if (!(m->dil_k >= 0.0 && m->dil_b >= 0.0 && m->dil_rho_s > 0.0 && m->dil_i0 > 0.0
           && m->dil_phi_c > 0.0 && m->dil_rho_free >= 0.0)) {
         PyErr_Format(PyExc_ValueError,
@@ -339,15 +342,24 @@ static int parse_threads(PyObject *s, int *threads)
     return 0;
 }
 
+/* the models that carry a state per particle in p_g */
+static int needs_state(const mpm_material *m)
+{
+    return m->model == MODEL_NONLOCAL || m->hysteretic || (m->dilatant && m->dil_state);
+}
+
 /* the particles' fluidity p_g (n,) when the model is MODEL_NONLOCAL or the hysteretic mu(I)
  * (required then: the state the step carries), else ignored (None allowed) */
 static int parse_fluidity(PyObject *obj, const mpm_material *m, mpm_particles *p)
 {
-    if (m->model != MODEL_NONLOCAL && !m->hysteretic) return 0;
+    if (!needs_state(m)) return 0;
     if (obj == NULL || obj == Py_None) {
         PyErr_SetString(PyExc_ValueError,
-                        m->hysteretic ? "the hysteretic mu(I) needs the state array p_g (n,)"
-                                      : "the nonlocal model needs the fluidity array p_g (n,)");
+                        m->model == MODEL_NONLOCAL
+                            ? "the nonlocal model needs the fluidity array p_g (n,)"
+                            : (m->hysteretic ? "the hysteretic mu(I) needs the state array p_g (n,)"
+                                             : "the dilatant mu(I) with a packing state needs "
+                                               "the state array p_g (n,)"));
         return -1;
     }
     return (p->g = checked(obj, "p_g", p->n, 0)) ? 0 : -1;
@@ -517,7 +529,7 @@ static PyObject *py_g2p(PyObject *self, PyObject *args)
         || parse_bc(s, &bc) || parse_threads(s, &threads) || get_double(s, "dt", &dt)
         || get_double(s, "flip", &flip)
         || !(g_node = checked(gn_obj, "g_node", (npy_intp)g.nx * g.ny, G_NF))
-        || check_cpdi(&g, &p, &m) || (m.hysteretic && parse_fluidity(pg_obj, &m, &p)))
+        || check_cpdi(&g, &p, &m) || (needs_state(&m) && parse_fluidity(pg_obj, &m, &p)))
         return NULL;
     if (phase < G2P_FULL || phase > G2P_REMAP_STRAIN) {
         PyErr_SetString(PyExc_ValueError, "g2p: phase must be 0 (full), 1 (move) or 2 (strain)");
@@ -546,7 +558,7 @@ static PyObject *py_stress_update(PyObject *self, PyObject *args)
     mpm_particles pg = {.n = n, .g = NULL}; /* the hysteretic state, when the model has one */
     if (!st || !(L = checked(l_obj, "L", n, 4)) || !(hoop = checked(h_obj, "hoop_rate", n, 0))
         || !(rho = checked(r_obj, "rho", n, 0))
-        || (m.hysteretic && parse_fluidity(pg_obj, &m, &pg)))
+        || (needs_state(&m) && parse_fluidity(pg_obj, &m, &pg)))
         return NULL;
     /* the layer-depth friction of each particle (constitutive.h 9.), when given */
     double *dmu = NULL;

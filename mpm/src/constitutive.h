@@ -50,13 +50,19 @@
  *    at phi = phi_eq(I) it is the local mu(I). Writing m0 = max(0, mu_s + K (phi - phi_c))
  *    and kb = K b, the friction is m0 + (mu_2 - mu_s) I / (I_0 + I) + kb I; at the trial
  *    pressure the implicit update tau = tau_tr - G dt gdot, I = I_0 gdot / (xi sqrt(p)),
- *    is the positive root of
- *      (a + P kb) I^2 - (tau_tr - a I_0 - P (m0 + mu_2 - mu_s + kb I_0)) I - (tau_tr - P m0) I_0 =
- * 0 (a = G xi dt sqrt(p) / I_0, P = lf p), unique because the left side of tau_tr - a I = P mu(I)
- * falls and the right side rises. The plastic dilation then moves the pressure by the elastic
- * response to it, p = p_tr + K_bulk dt tan(psi) gdot (K_bulk = lambda + 2 G / 3), and tau =
- * min(tau_tr - a I, lf mu p): the return is first-order accurate in dt in the volumetric part. The
- * stress-free density is dil_rho_free, not rho_c: a dilatant packing flows connected below phi_c.
+ *    is the positive root of the quadratic
+ *      (a + P kb) I^2 - qb I - (tau_tr - P m0) I_0 = 0,
+ *      qb = tau_tr - a I_0 - P (m0 + mu_2 - mu_s + kb I_0),
+ *    (a = G xi dt sqrt(p) / I_0, P = lf p), unique because the left side of
+ *    tau_tr - a I = P mu(I) falls and the right side rises. The plastic dilation then moves
+ *    the pressure by the elastic response to it, p = p_tr + K_bulk dt tan(psi) gdot
+ *    (K_bulk = lambda + 2 G / 3), and tau = min(tau_tr - a I, lf mu p): the return is
+ *    first-order accurate in dt in the volumetric part. The stress-free density is
+ *    dil_rho_free, not rho_c: a dilatant packing flows connected below phi_c. With
+ *    dil_state, phi is instead the particle's state g, a memory of the packing: the
+ *    pressure is not moved and the continuum stays isochoric, stress-free below rho_c (as
+ *    in 3.), while g relaxes as the dilation would move the density,
+ *    g <- g (1 - dt tan(psi) gdot).
  * 9. Layer-depth friction (m->depth_friction, the plain mu(I) only): mu_s and mu_2 are both
  *    raised by dmu = df_rise exp(-h / df_len), h the depth of the material at the particle
  *    (depth.c), so that a layer of depth h stops at Pouliquen (1999)'s tan theta_stop(h)
@@ -108,9 +114,11 @@ static inline double dilatant_root(double tau_tr, double a, double P, double m0,
  * J2 = tau2, pressure p > 0, sp = sqrt(p), Lode factor lf) into s */
 static inline void dilatant_return(const mpm_material *m, double s[4], double d0, double d1,
                                    double dxy, double d3, double tau2, double p, double sp,
-                                   double lf, double rho, double dt)
+                                   double lf, double rho, double dt, double *g)
 {
-    const double dphi = rho / m->dil_rho_s - m->dil_phi_c;
+    const int state = m->dil_state && g != NULL;
+    const double phi = state ? *g : rho / m->dil_rho_s;
+    const double dphi = phi - m->dil_phi_c;
     const double K = m->dil_k, dmu = m->mu_2 - m->mu_s;
     /* the friction at I = 0: both sides K (phi - phi_c), floored at -mu_s; dense side only,
      * K (phi - phi_c)_+ */
@@ -140,7 +148,10 @@ static inline void dilatant_return(const mpm_material *m, double s[4], double d0
             mu = m0 + dmu * I / (i0 + I) + kb * I;
         }
         const double gdot = I * m->xi * sp / i0;
-        pn = p + (m->lam + (2.0 / 3.0) * m->G) * dt * tan_psi * gdot;
+        if (state) /* the packing relaxes as the dilation would move it: dphi = -phi tr(D_p) dt */
+            *g = phi * (1.0 - dt * tan_psi * gdot);
+        else
+            pn = p + (m->lam + (2.0 / 3.0) * m->G) * dt * tan_psi * gdot;
         if (pn <= 0.0) {
             s[0] = s[1] = s[2] = s[3] = 0.0;
             return;
@@ -177,7 +188,7 @@ MPM_HOT void stress_update_inline(const mpm_material *m, double s[4], const doub
     const double p = -(t[0] + t[1] + t[3]) * (1.0 / 3.0);
     const double apex = apex_pressure(m);
     const int hyst = m->hysteretic && g != NULL; /* hysteretic: set for MODEL_MU_I only */
-    const double rho_free = m->dilatant ? m->dil_rho_free : m->rho_c;
+    const double rho_free = m->dilatant && !m->dil_state ? m->dil_rho_free : m->rho_c;
     if ((m->model == MODEL_MU_I && rho < rho_free) || p <= apex) {
         s[0] = s[1] = s[2] = s[3] = 0.0;
         if (hyst) *g = -1.0; /* 7.: moving, not at rest */
@@ -195,7 +206,7 @@ MPM_HOT void stress_update_inline(const mpm_material *m, double s[4], const doub
             ? lode_factor(d0, d1, t[2], d3, tau2, m->model == MODEL_MU_I ? m->mu_s : m->mu_dp)
             : 1.0;
     if (m->model == MODEL_MU_I && m->dilatant) {
-        dilatant_return(m, s, d0, d1, t[2], d3, tau2, p, sp, lf, rho, dt);
+        dilatant_return(m, s, d0, d1, t[2], d3, tau2, p, sp, lf, rho, dt, g);
         return;
     }
     if (m->model == MODEL_MU_I) {

@@ -116,6 +116,9 @@ typedef struct {
     double dil_rho_s;    /* rho_s, the grain density [kg/m^3] */
     double dil_i0;       /* I_0 = xi d sqrt(rho_s), so that I = I_0 gdot / (xi sqrt(p)) */
     double dil_rho_free; /* stress-free below this density [kg/m^3] (replaces rho_c) */
+    int dil_state;       /* 1: phi is the particle's state p->g (a memory of the packing that
+                          * relaxes as the law's dilation would; the continuum stays
+                          * isochoric); 0: phi = rho / rho_s, the plastic flow dilates */
     int dil_contracts;   /* 1: a packing looser than phi_eq(I) is weaker and compacts (Roux &
                           * Radjai); 0: only a denser one departs from mu(I) */
     /* the layer-depth friction (constitutive.h 9., depth.c; depth_friction 0: off): mu(I) +
