@@ -14,8 +14,11 @@ is a choice of the model, not a property of the grains, and is allowed
 mu(I); the elastic moduli, which the calibration does not measure; the nonlocal
 ``grain_diameter``, ``nonlocal_amplitude`` and ``nonlocal_form``; the hysteretic mu(I)'s
 ``mu_start`` and ``mu_floor``, which the calibration's material does not set (its stop and
-start brackets measure them; ``dem_reference/data/README.md``); a new key of mpm.config without editing this
-file; ``grain_diameter`` defaults to the d that xi stands for, for every model: the nonlocal
+start brackets measure them; ``dem_reference/data/README.md``); the dilatant mu(I)'s
+``dilatancy`` (K, not measured), ``dilatancy_volume``, ``dilatancy_contracts`` and
+``loose_fraction`` (by default the loosest steady flow), whose phi_eq(I) and grain density the
+calibration sets; ``depth_friction``, whose h_stop law it sets; a new key of mpm.config
+without editing this file; ``grain_diameter`` defaults to the d that xi stands for, for every model: the nonlocal
 length and the harness's grain-scale front use it),
 and ``diameter`` (m): the grain size the MPM column stands for, when it is not the calibrated
 grains' own (a column compared nondimensionally with a DEM column of L0 / d grains across

@@ -36,7 +36,8 @@ def test_the_allowed_keys_are_the_schema_minus_the_calibrated_ones():
     assert set(calibration.ALLOWED_BESIDE_FROM) == {
         "model", "youngs_modulus", "poisson_ratio", "grain_diameter", "nonlocal_amplitude",
         "nonlocal_form", "mu_start", "mu_floor",
-        "diameter", "yield_shape"}
+        "diameter", "yield_shape", "dilatancy", "dilatancy_volume", "dilatancy_contracts",
+        "loose_fraction", "depth_friction"}
     assert not set(calibration.ALLOWED_BESIDE_FROM) & set(calibration.REFUSED_BESIDE_FROM)
     assert calibration.ALLOWED_BESIDE_FROM == calibration.beside_from(config.section_keys("material"))
     # a key added to the schema is allowed beside from without editing a list
