@@ -132,16 +132,24 @@ def test_every_state_variable_is_in_the_checkpoint(tmp_path):
 
 
 HYSTERETIC = {"mu_start": 0.45}     # the hysteretic mu(I): its rest flag p_g is state
+# the dilatant mu(I) with its packing as a state (p_g starts at density / grain_density)
+PACKING = {"dilatancy": 4.0, "dilatancy_volume": "state", "dilatancy_contracts": False,
+           "dilatancy_phi_slope": 0.1163, "grain_density": 2450.0, "density": 1500.0,
+           "critical_density": 1450.0}
 
 
-@pytest.mark.parametrize("material", [HYSTERETIC, {"model": "nonlocal", "nonlocal_form": "dynamic"}])
+@pytest.mark.parametrize("material", [HYSTERETIC, {"model": "nonlocal", "nonlocal_form": "dynamic"},
+                                      PACKING])
 def test_the_models_state_p_g_is_in_the_checkpoint(tmp_path, material):
     from mpm import prepare
     case = case_from_dict({**_spec(), "material": material})
     sim = prepare(case).simulation
+    start = sim.p_g.copy()
+    if material is PACKING:   # the settled packing, phi = density / grain_density
+        assert np.all(start == 1500.0 / 2450.0)
     sim.release_gate()
     sim.advance(60)
-    assert np.any(sim.p_g != 0.0)
+    assert np.any(sim.p_g != start)
     checkpoint.save(tmp_path, case, sim, {"k": 1}, {"t": [0.0]})
     fresh = prepare(case).simulation
     checkpoint.restore(fresh, checkpoint.load(tmp_path, case))
