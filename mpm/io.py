@@ -4,11 +4,14 @@ renamed, so a killed run never leaves a half file that looks finished
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
+import signal
 import subprocess
 import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -16,20 +19,46 @@ import numpy as np
 
 def write_atomic(path, write) -> Path:
     """Write ``path`` through ``write(fh)`` (a binary file) to a temporary name in the same
-    folder, then rename it into place; the parent folders are made as needed."""
+    folder, then rename it into place; the parent folders are made as needed. An interrupt
+    (SIGINT, or SIGTERM with a Python handler) that arrives during the write is held until
+    the file is in place (:func:`signals_deferred`): raised inside a library's writer (a
+    half-built zipfile.ZipFile) it left a stray "Exception ignored" traceback on stderr."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.fchmod(fd, 0o666 & ~_umask())      # mkstemp makes 0600; a plain file honours umask
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with signals_deferred():
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            os.fchmod(fd, 0o666 & ~_umask())      # mkstemp makes 0600; a plain file honours umask
+            with os.fdopen(fd, "wb") as fh:
+                write(fh)
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
     return path
+
+
+@contextlib.contextmanager
+def signals_deferred(signums=(signal.SIGINT, signal.SIGTERM)):
+    """Within the block, each of ``signums`` whose handler is Python code (Ctrl-C's default,
+    or a handler such as mpm.run.terminate_as_interrupt's) is recorded instead of handled;
+    on leaving, the handlers are put back and a recorded signal is delivered again, once,
+    so its handler runs then. Signals left at SIG_DFL or SIG_IGN, and every signal outside
+    the main thread (where Python cannot set handlers), are not touched."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = [s for s in signums if callable(signal.getsignal(s))]
+    caught = []
+    previous = {s: signal.signal(s, lambda signum, frame: caught.append(signum)) for s in held}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        for s in dict.fromkeys(caught):
+            signal.raise_signal(s)
 
 
 def _umask() -> int:

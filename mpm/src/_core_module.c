@@ -342,10 +342,16 @@ static int parse_threads(PyObject *s, int *threads)
     return 0;
 }
 
-/* the models that carry a state per particle in p_g */
+/* the local laws whose return reads and writes a state per particle in p_g */
+static int local_state(const mpm_material *m)
+{
+    return m->hysteretic || (m->dilatant && m->dil_state);
+}
+
+/* the models that carry a state per particle in p_g (the nonlocal fluidity too) */
 static int needs_state(const mpm_material *m)
 {
-    return m->model == MODEL_NONLOCAL || m->hysteretic || (m->dilatant && m->dil_state);
+    return m->model == MODEL_NONLOCAL || local_state(m);
 }
 
 /* the particles' fluidity p_g (n,) when the model is MODEL_NONLOCAL or the hysteretic mu(I)
@@ -529,7 +535,7 @@ static PyObject *py_g2p(PyObject *self, PyObject *args)
         || parse_bc(s, &bc) || parse_threads(s, &threads) || get_double(s, "dt", &dt)
         || get_double(s, "flip", &flip)
         || !(g_node = checked(gn_obj, "g_node", (npy_intp)g.nx * g.ny, G_NF))
-        || check_cpdi(&g, &p, &m) || (needs_state(&m) && parse_fluidity(pg_obj, &m, &p)))
+        || check_cpdi(&g, &p, &m) || (local_state(&m) && parse_fluidity(pg_obj, &m, &p)))
         return NULL;
     if (phase < G2P_FULL || phase > G2P_REMAP_STRAIN) {
         PyErr_SetString(PyExc_ValueError, "g2p: phase must be 0 (full), 1 (move) or 2 (strain)");
@@ -558,7 +564,7 @@ static PyObject *py_stress_update(PyObject *self, PyObject *args)
     mpm_particles pg = {.n = n, .g = NULL}; /* the hysteretic state, when the model has one */
     if (!st || !(L = checked(l_obj, "L", n, 4)) || !(hoop = checked(h_obj, "hoop_rate", n, 0))
         || !(rho = checked(r_obj, "rho", n, 0))
-        || (needs_state(&m) && parse_fluidity(pg_obj, &m, &pg)))
+        || (local_state(&m) && parse_fluidity(pg_obj, &m, &pg)))
         return NULL;
     /* the layer-depth friction of each particle (constitutive.h 9.), when given */
     double *dmu = NULL;
