@@ -190,12 +190,14 @@ def _depth_friction_numbers(rec: dict, out: dict) -> dict:
         return {}
     try:
         law = rec["fit"]["mu_s_stop"]
-        if law.get("form", "exponential") != "exponential":
-            raise CalibrationError("material.depth_friction", "the calibration's h_stop law is "
-                                   f"{law['form']!r}; the layer-depth friction is built for "
-                                   "Pouliquen's exponential form")
-        return {"depth_friction_rise": float(law["tan_2"]) - float(law["tan_1"]),
-                "depth_friction_length": float(law["L"])}
+        numbers = {"depth_friction_rise": float(law["tan_2"]) - float(law["tan_1"]),
+                   "depth_friction_length": float(law["L"])}
+        form = law.get("form", "exponential")
     except (ValueError, KeyError, TypeError) as exc:
         raise CalibrationError("material.from", f"the calibration record has no h_stop law "
                                f"({exc})") from None
+    if form != "exponential":
+        raise CalibrationError("material.depth_friction", f"the calibration's h_stop law is "
+                               f"{form!r}; the layer-depth friction is built for Pouliquen's "
+                               "exponential form")
+    return numbers

@@ -249,6 +249,10 @@ class Material:
                 if getattr(self, key) is not None:
                     raise CaseError(f"material.{key}", "applies only with material.dilatancy "
                                     "(the dilatant mu(I)); set dilatancy or remove it")
+            for key, default in (("dilatancy_volume", "plastic"), ("dilatancy_contracts", True)):
+                if getattr(self, key) != default:
+                    raise CaseError(f"material.{key}", "applies only with material.dilatancy "
+                                    "(the dilatant mu(I)); set dilatancy or remove it")
             return
         if self.model != "mu_i":
             raise CaseError("material.dilatancy", "applies to the mu_i model (got model "
@@ -270,7 +274,9 @@ class Material:
                                 "steady phi_eq(I) = phi_c - b I and the stress-free fraction; "
                                 'from = "calibration" sets them)')
         phi_max = self.density / self.grain_density
-        _in_range("material.dilatancy_phi_c", self.phi_eq_0, 0.0, 1.0)
+        key = "material.dilatancy_phi_c" if self.dilatancy_phi_c is not None else \
+            "material.critical_density"   # phi_c defaults to critical_density / grain_density
+        _in_range(key, self.phi_eq_0, 0.0, 1.0, lo_open=True)
         _in_range("material.dilatancy_phi_slope", self.dilatancy_phi_slope, 0.0, 10.0)
         if not self.packing_state:
             _in_range("material.loose_fraction", self.loose_fraction, 0.0, min(phi_max, 1.0))
@@ -663,6 +669,13 @@ class Case:
             if self.material.model == "nonlocal":
                 raise CaseError("material.model", "\"nonlocal\" is not built for shape = \"cpdi\" "
                                 "(its fluidity has no CPDI projection); use mu_i, drucker_prager or elastic")
+        if self.solver.pressure == "linear" and (self.material.dilatancy is not None
+                                                 or self.material.depth_friction != "off"):
+            # the fit's projection caps the deviator at mu_2 p and switches at critical_density
+            # (mpm/src/pressure.c), which these laws' frictions and switch go beyond
+            raise CaseError("solver.pressure", "\"linear\" is not built for material.dilatancy "
+                            "or material.depth_friction (its projection caps the friction at "
+                            "mu_2); use \"particle\"")
         return self
 
     def to_dict(self) -> dict[str, Any]:

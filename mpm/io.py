@@ -43,23 +43,33 @@ def write_atomic(path, write) -> Path:
 def signals_deferred(signums=(signal.SIGINT, signal.SIGTERM)):
     """Within the block, each of ``signums`` whose handler is Python code (Ctrl-C's default,
     or a handler such as mpm.run.terminate_as_interrupt's) is recorded instead of handled;
-    on leaving, the handlers are put back and a recorded signal is delivered again, once,
-    so its handler runs then. Signals left at SIG_DFL or SIG_IGN, and every signal outside
-    the main thread (where Python cannot set handlers), are not touched."""
+    on leaving, the handlers are put back and each recorded signal is handed to its own
+    handler, once. One forwarding handler serves while they are swapped in and out, so a
+    signal that arrives between two swaps is recorded (or, after the block, forwarded) and
+    never lost or left trapped. Signals left at SIG_DFL or SIG_IGN, and every signal
+    outside the main thread (where Python cannot set handlers), are not touched."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    held = [s for s in signums if callable(signal.getsignal(s))]
-    caught = []
-    previous = {s: signal.signal(s, lambda signum, frame: caught.append(signum)) for s in held}
+    previous = {s: signal.getsignal(s) for s in signums if callable(signal.getsignal(s))}
+    caught, active = [], [True]
+
+    def hold(signum, frame):
+        if active[0]:
+            caught.append(signum)
+        else:
+            previous[signum](signum, frame)
+
     try:
+        for s in previous:
+            signal.signal(s, hold)
         yield
     finally:
+        active[0] = False
         for s, handler in previous.items():
             signal.signal(s, handler)
         for s in dict.fromkeys(caught):
-            signal.raise_signal(s)
-
+            previous[s](s, None)
 
 def _umask() -> int:
     """The process's umask (read without changing it where /proc says it)."""

@@ -170,3 +170,16 @@ def test_calibration_sets_the_h_stop_law():
         calibration.resolve_material({"from": "calibration", "depth_friction": "floor",
                                       "depth_friction_length": 3.0})
     assert err.value.key == "material.depth_friction_length"
+
+
+def test_a_calibration_with_another_h_stop_form_names_depth_friction(tmp_path):
+    import json
+    import shutil
+    d = tmp_path / "cal"
+    shutil.copytree(calibration.SHIPPED, d)
+    rec = json.loads((d / "calibration.json").read_text())
+    rec["fit"]["mu_s_stop"]["form"] = "hyperbolic"
+    (d / "calibration.json").write_text(json.dumps(rec))
+    with pytest.raises(calibration.CalibrationError) as err:
+        calibration.resolve_material({"from": str(d), "depth_friction": "floor"})
+    assert err.value.key == "material.depth_friction"

@@ -177,6 +177,11 @@ def test_off_the_steady_density_each_step_is_the_law(dphi, contracts):
     (dict(dilatancy=None), "material.dilatancy_phi_c"),
     (dict(dilatancy_contracts="yes"), "material.dilatancy_contracts"),
     (dict(grain_density=0.0), "material.grain_density"),
+    (dict(dilatancy=None, dilatancy_phi_slope=None, loose_fraction=None, dilatancy_phi_c=None,
+          dilatancy_volume="state"), "material.dilatancy_volume"),
+    (dict(dilatancy=None, dilatancy_phi_slope=None, loose_fraction=None, dilatancy_phi_c=None,
+          dilatancy_contracts=False), "material.dilatancy_contracts"),
+    (dict(dilatancy_phi_c=0.0), "material.dilatancy_phi_c"),
 ])
 def test_bad_dilatancy_input_names_the_field(kw, key):
     with pytest.raises(CaseError) as err:
@@ -265,3 +270,17 @@ def test_packing_state_needs_its_array_and_no_loose_fraction():
                                         "dilatancy_volume": "state"})
     assert "loose_fraction" not in out
     Material(**out).validate()
+
+
+def test_linear_pressure_is_refused_and_kernel_errors_carry_numbers():
+    """The linear pressure fit caps the friction at mu_2 (pressure.c), so it is refused with the
+    dilatant law; the kernel's own check names its numbers (no literal %g)."""
+    from mpm.config import case_from_dict
+    with pytest.raises(CaseError) as err:
+        case_from_dict({"material": {"from": "calibration", "dilatancy": 4.0},
+                        "solver": {"pressure": "linear"}})
+    assert err.value.key == "solver.pressure"
+    s = _settings() | {"dil_b": -1.0}
+    with pytest.raises(ValueError) as err:
+        _core.stress_update(np.zeros((1, 4)), np.zeros((1, 4)), np.zeros(1), np.ones(1), s)
+    assert "%g" not in str(err.value) and "-1" in str(err.value)

@@ -38,3 +38,10 @@ def test_a_failed_write_leaves_nothing_and_no_signal_is_lost(tmp_path):
         assert list(tmp_path.iterdir()) == []
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def test_the_handlers_are_put_back_after_many_writes(tmp_path):
+    before = (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM))
+    for k in range(50):
+        io.write_atomic(tmp_path / f"{k}.bin", lambda fh: fh.write(b"x"))
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before

@@ -11,11 +11,25 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
 #include <numpy/arrayobject.h>
 #include "mpm.h"
 #include "fluidity.h"
 
 /* ---- argument helpers (one copy each) ------------------------------------------------ */
+
+/* a ValueError whose message holds numbers: PyErr_Format has no float conversions (a %g
+ * would stand in the message as it is), so the C library formats it */
+static void value_error(const char *fmt, ...)
+{
+    char msg[512];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    PyErr_SetString(PyExc_ValueError, msg);
+}
 
 static double *checked(PyObject *obj, const char *name, npy_intp rows, npy_intp cols)
 {
@@ -78,8 +92,7 @@ static int parse_grid(PyObject *s, mpm_grid *g)
         if (get_double(s, "lp", &lp)) return -1;
         g->lp_g = lp * g->inv_h;
         if (!(g->lp_g > 0.0 && isfinite(g->lp_g))) {
-            PyErr_Format(PyExc_ValueError,
-                         "lp (the CPDI particle domain's half-width) must be > 0 m (got %g m)", lp);
+            value_error("lp (the CPDI particle domain's half-width) must be > 0 m (got %g m)", lp);
             return -1;
         }
         if (g->transfer != TRANSFER_FLIP) {
@@ -89,10 +102,9 @@ static int parse_grid(PyObject *s, mpm_grid *g)
         }
         if (get_double(s, "cpdi_aspect", &g->cpdi_aspect)) return -1;
         if (!(g->cpdi_aspect >= 1.0)) { /* INFINITY allowed: the unbounded domains */
-            PyErr_Format(PyExc_ValueError,
-                         "cpdi_aspect (the largest aspect ratio of a CPDI particle domain) must be "
-                         ">= 1 or inf (got %g)",
-                         g->cpdi_aspect);
+            value_error("cpdi_aspect (the largest aspect ratio of a CPDI particle domain) must be "
+                        ">= 1 or inf (got %g)",
+                        g->cpdi_aspect);
             return -1;
         }
     }
@@ -101,10 +113,9 @@ static int parse_grid(PyObject *s, mpm_grid *g)
         if (get_double(s, "lp", &lp)) return -1;
         g->lp_g = lp * g->inv_h;
         if (!(g->lp_g > 0.0 && g->lp_g <= 0.5)) {
-            PyErr_Format(PyExc_ValueError,
-                         "lp (the uGIMP particle half-width) must be in (0, h / 2] = (0, %g] m "
-                         "for its three-node support (got %g m)",
-                         0.5 * g->h, lp);
+            value_error("lp (the uGIMP particle half-width) must be in (0, h / 2] = (0, %g] m "
+                        "for its three-node support (got %g m)",
+                        0.5 * g->h, lp);
             return -1;
         }
     }
@@ -165,8 +176,8 @@ static int parse_hysteresis(PyObject *s, mpm_material *m)
     if (get_double(s, "mu_start", &m->mu_start) || get_double(s, "mu_floor", &m->mu_floor))
         return -1;
     if (!(m->mu_floor >= m->mu_s && m->mu_start >= m->mu_floor)) {
-        PyErr_Format(PyExc_ValueError, "settings need mu_s <= mu_floor <= mu_start, got %g, %g, %g",
-                     m->mu_s, m->mu_floor, m->mu_start);
+        value_error("settings need mu_s <= mu_floor <= mu_start, got %g, %g, %g", m->mu_s,
+                    m->mu_floor, m->mu_start);
         return -1;
     }
     m->hysteretic = m->model == MODEL_MU_I;
@@ -189,10 +200,9 @@ static int parse_dilatancy(PyObject *s, mpm_material *m)
         return -1;
     if (!(m->dil_k >= 0.0 && m->dil_b >= 0.0 && m->dil_rho_s > 0.0 && m->dil_i0 > 0.0
           && m->dil_phi_c > 0.0 && m->dil_rho_free >= 0.0)) {
-        PyErr_Format(PyExc_ValueError,
-                     "settings need dil_k >= 0, dil_b >= 0, dil_rho_s > 0, dil_i0 > 0, "
-                     "dil_phi_c > 0 and dil_rho_free >= 0, got %g, %g, %g, %g, %g, %g",
-                     m->dil_k, m->dil_b, m->dil_rho_s, m->dil_i0, m->dil_phi_c, m->dil_rho_free);
+        value_error("settings need dil_k >= 0, dil_b >= 0, dil_rho_s > 0, dil_i0 > 0, "
+                    "dil_phi_c > 0 and dil_rho_free >= 0, got %g, %g, %g, %g, %g, %g",
+                    m->dil_k, m->dil_b, m->dil_rho_s, m->dil_i0, m->dil_phi_c, m->dil_rho_free);
         return -1;
     }
     if (m->model == MODEL_MU_I && m->hysteretic) {
@@ -214,9 +224,8 @@ static int parse_depth_friction(PyObject *s, mpm_material *m)
         || get_double(s, "df_half", &m->df_half) || get_int(s, "df_floor", &m->df_floor))
         return -1;
     if (!(m->df_rise >= 0.0 && m->df_len > 0.0 && m->df_half >= 0.0)) {
-        PyErr_Format(PyExc_ValueError,
-                     "settings need df_rise >= 0, df_len > 0 and df_half >= 0, got %g, %g, %g",
-                     m->df_rise, m->df_len, m->df_half);
+        value_error("settings need df_rise >= 0, df_len > 0 and df_half >= 0, got %g, %g, %g",
+                    m->df_rise, m->df_len, m->df_half);
         return -1;
     }
     if (m->model != MODEL_MU_I || m->hysteretic || m->dilatant) {
@@ -406,10 +415,9 @@ static PyObject *py_advance(PyObject *self, PyObject *args)
         return NULL;
     }
     if (xpic < 0 || xpic > 100 || (xpic > 0 && (flip != 1.0 || g.transfer != TRANSFER_FLIP))) {
-        PyErr_Format(PyExc_ValueError,
-                     "settings['xpic_order'] must be 0 (off) or 1 to 100 with transfer flip "
-                     "and flip = 1, got %d (flip %g)",
-                     xpic, flip);
+        value_error("settings['xpic_order'] must be 0 (off) or 1 to 100 with transfer flip "
+                    "and flip = 1, got %d (flip %g)",
+                    xpic, flip);
         return NULL;
     }
     if (xpic_every < 1) {
@@ -568,7 +576,8 @@ static PyObject *py_stress_update(PyObject *self, PyObject *args)
         return NULL;
     /* the layer-depth friction of each particle (constitutive.h 9.), when given */
     double *dmu = NULL;
-    if (dmu_obj != NULL && dmu_obj != Py_None && !(dmu = checked(dmu_obj, "p_dmu", n, 0)))
+    if (m.depth_friction && dmu_obj != NULL && dmu_obj != Py_None
+        && !(dmu = checked(dmu_obj, "p_dmu", n, 0)))
         return NULL;
     double *g_state = pg.g;
     Py_BEGIN_ALLOW_THREADS for (npy_intp i = 0; i < n; i++)
