@@ -273,13 +273,19 @@ class Material:
                 raise CaseError(f"material.{key}", "is required with material.dilatancy (the "
                                 "steady phi_eq(I) = phi_c - b I and the stress-free fraction; "
                                 'from = "calibration" sets them)')
-        phi_max = self.density / self.grain_density
         key = "material.dilatancy_phi_c" if self.dilatancy_phi_c is not None else \
             "material.critical_density"   # phi_c defaults to critical_density / grain_density
         _in_range(key, self.phi_eq_0, 0.0, 1.0, lo_open=True)
         _in_range("material.dilatancy_phi_slope", self.dilatancy_phi_slope, 0.0, 10.0)
         if not self.packing_state:
-            _in_range("material.loose_fraction", self.loose_fraction, 0.0, min(phi_max, 1.0))
+            _in_range("material.loose_fraction", self.loose_fraction, 0.0,
+                      min(self.settled_packing, 1.0))
+
+    @property
+    def settled_packing(self) -> float:
+        """density / grain_density, the volume fraction of the column at rest: where the
+        dilatant mu(I)'s packing state starts."""
+        return self.density / self.grain_density
 
     @property
     def packing_state(self) -> bool:

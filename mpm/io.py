@@ -71,6 +71,7 @@ def signals_deferred(signums=(signal.SIGINT, signal.SIGTERM)):
         for s in dict.fromkeys(caught):
             previous[s](s, None)
 
+
 def _umask() -> int:
     """The process's umask (read without changing it where /proc says it)."""
     try:

@@ -243,7 +243,7 @@ def settle(prepared: Prepared) -> dict:
         sim.p_g[:] = 0.0
     if case.material.packing_state:
         # the dilatant mu(I)'s packing state: the settled packing, whatever the settle moved
-        sim.p_g[:] = case.material.density / case.material.grain_density
+        sim.p_g[:] = case.material.settled_packing
     sim.t, sim.steps = 0.0, 0
     return record
 

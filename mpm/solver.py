@@ -148,7 +148,7 @@ class Simulation:
         self.p_g = (np.zeros(particles.n)
                     if material.model == "nonlocal" or material.hysteretic else None)
         if material.packing_state:   # the dilatant mu(I)'s packing: the settled one at the start
-            self.p_g = np.full(particles.n, material.density / material.grain_density)
+            self.p_g = np.full(particles.n, material.settled_packing)
         self.t = 0.0
         self.steps = 0
         self.ke_max = 0.0       # the largest grid kinetic energy of the last advance

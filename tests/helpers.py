@@ -22,6 +22,16 @@ def random_cloud(rng, n, grid, margin=2.0):
                      mass=1500 * vol0, vol0=vol0, J=1 + 0.01 * rng.normal(size=n))
 
 
+def invariants(s):
+    """(p, deviator, tau) of (n, 4) stresses (xx, yy, xy, zz; tension positive):
+    p = -tr / 3 over the three normal components, tau = sqrt(dev : dev / 2)."""
+    p = -(s[:, 0] + s[:, 1] + s[:, 3]) / 3
+    d = s.copy()
+    d[:, [0, 1, 3]] += p[:, None]
+    tau = np.sqrt(0.5 * (d[:, 0] ** 2 + d[:, 1] ** 2 + d[:, 3] ** 2) + d[:, 2] ** 2)
+    return p, d, tau
+
+
 def trial_stresses(rng, n, mu_2, top=1.5):
     """Trial stresses (xx, yy, xy, zz) with p from -200 to 3000 Pa and tau / p from 0 to
     ``top`` mu_2: stress-free (p <= 0), elastic (mu < mu_s) and flowing particles."""

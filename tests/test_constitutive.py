@@ -8,6 +8,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.optimize import brentq
 
+from helpers import invariants
 from mpm import _core
 from mpm.config import Material
 from mpm.materials import material_settings
@@ -28,14 +29,6 @@ def update(stress, L, rho=1500.0, hoop=0.0, model="mu_i", dt=DT, **kw):
     _core.stress_update(stress, np.array(np.broadcast_to(L, (n, 4))),
                         np.full(n, hoop), np.full(n, rho), settings(model, **kw) | {"dt": dt})
     return stress
-
-
-def invariants(s):
-    p = -(s[:, 0] + s[:, 1] + s[:, 3]) / 3
-    d = s.copy()
-    d[:, [0, 1, 3]] += p[:, None]
-    tau = np.sqrt(0.5 * (d[:, 0] ** 2 + d[:, 1] ** 2 + d[:, 3] ** 2) + d[:, 2] ** 2)
-    return p, d, tau
 
 
 def test_return_map_equals_root_of_implicit_equation():

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from helpers import trial_stresses
+from helpers import invariants, trial_stresses
 from mpm import _core, calibration
 from mpm.config import CaseError, Material
 from mpm.materials import material_settings
@@ -123,14 +123,8 @@ def test_return_is_the_plain_law_shifted_or_floored(form):
         trial = stress.copy()
         _core.stress_update(trial, L, hoop, rho, material_settings(Material(
             **{**plain.__dict__, "model": "elastic"})) | {"dt": DT})
-        p = -(trial[:, 0] + trial[:, 1] + trial[:, 3]) / 3
-        dev = trial.copy()
-        dev[:, [0, 1, 3]] += p[:, None]
-        tau_tr = np.sqrt(0.5 * (dev[:, 0] ** 2 + dev[:, 1] ** 2 + dev[:, 3] ** 2) + dev[:, 2] ** 2)
-        pw = -(want[:, 0] + want[:, 1] + want[:, 3]) / 3
-        dw = want.copy()
-        dw[:, [0, 1, 3]] += pw[:, None]
-        tau_w = np.sqrt(0.5 * (dw[:, 0] ** 2 + dw[:, 1] ** 2 + dw[:, 3] ** 2) + dw[:, 2] ** 2)
+        p, dev, tau_tr = invariants(trial)
+        tau_w = invariants(want)[2]
         floor = (MU_S + dmu) * np.maximum(p, 0.0)
         tau_f = np.where(tau_tr <= floor, tau_tr, np.maximum(tau_w, floor))
         assert np.sum((p > 0) & (tau_tr > floor) & (tau_w < floor)) > 300   # the floor acts

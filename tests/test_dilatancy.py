@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from helpers import trial_stresses
+from helpers import invariants, trial_stresses
 from mpm import _core, calibration
 from mpm import _reference as ref
 from mpm.config import CaseError, Material
@@ -73,23 +73,24 @@ def test_zero_coefficient_is_the_plain_law():
     assert_allclose(a, b, rtol=1e-12, atol=1e-9)
 
 
-def _pure_shear(s, rho, p0, e, steps):
+def _pure_shear(s, rho, p0, e, steps, phi0=None):
     """Pure shear D = diag(e, -e, 0) (no spin) at the fixed density rho from the isotropic
-    pressure p0: the stress after each step, (steps, 4)."""
+    pressure p0: the stress after each step, (steps, 4); with ``phi0`` the packing state
+    starts there (dilatancy_volume = "state") and (stress, state) are returned."""
     stress = np.array([[-p0, -p0, 0.0, -p0]])
+    g = None if phi0 is None else np.array([phi0])
     L = np.array([[e, 0.0, 0.0, -e]])
-    out = np.empty((steps, 4))
+    out, gs = np.empty((steps, 4)), np.empty(steps)
     for k in range(steps):
-        _core.stress_update(stress, L, np.zeros(1), np.array([rho]), s)
+        _core.stress_update(stress, L, np.zeros(1), np.array([rho]), s, g)
         out[k] = stress[0]
-    return out
+        if g is not None:
+            gs[k] = g[0]
+    return out if g is None else (out, gs)
 
 
 def _tau_p(stress):
-    p = -(stress[:, 0] + stress[:, 1] + stress[:, 3]) / 3
-    d = stress.copy()
-    d[:, [0, 1, 3]] += p[:, None]
-    tau = np.sqrt(0.5 * (d[:, 0] ** 2 + d[:, 1] ** 2 + d[:, 3] ** 2) + d[:, 2] ** 2)
+    p, _, tau = invariants(stress)
     return tau, p
 
 
@@ -209,19 +210,6 @@ def test_calibration_sets_the_measured_numbers():
         assert err.value.key == f"material.{key}"
 
 
-def _state_shear(s, phi0, rho, p0, e, steps):
-    """Pure shear at the fixed density rho with the packing state g (dilatancy_volume =
-    "state"), from the isotropic p0 and g = phi0: (stress, g) after each step."""
-    stress = np.array([[-p0, -p0, 0.0, -p0]])
-    g = np.array([phi0])
-    L = np.array([[e, 0.0, 0.0, -e]])
-    out, gs = np.empty((steps, 4)), np.empty(steps)
-    for k in range(steps):
-        _core.stress_update(stress, L, np.zeros(1), np.array([rho]), s, g)
-        out[k], gs[k] = stress[0], g[0]
-    return out, gs
-
-
 def test_packing_state_softens_at_constant_pressure_to_the_steady_law():
     """With the packing as a state (the continuum isochoric), a settled packing denser than
     phi_eq(I) is sheared at a constant pressure: each step is the law written out (friction
@@ -231,7 +219,7 @@ def test_packing_state_softens_at_constant_pressure_to_the_steady_law():
     s = _settings(dilatancy_volume="state", dilatancy_contracts=False, loose_fraction=None)
     G, K = s["G"], s["dil_k"]
     p0, e, phi0 = 800.0, 4.0, 0.562
-    out, gs = _state_shear(s, phi0, 1377.0, p0, e, 250000)   # 4 strain units
+    out, gs = _pure_shear(s, 1377.0, p0, e, 250000, phi0)   # 4 strain units
     tau, p = _tau_p(out)
     assert_allclose(p, p0, rtol=1e-10)   # unmoved but for round-off over 250,000 steps
     yielded = np.nonzero(np.abs(np.diff(tau)) < 0.9 * 2 * G * e * DT)[0]

@@ -13,6 +13,13 @@
 #include <math.h>
 #include "mpm.h"
 
+/* the cell column of x, clamped to the grid's nc columns */
+static inline int column_of(const mpm_grid *g, double x, int nc)
+{
+    const int c = (int)floor((x - g->ox) * g->inv_h);
+    return c < 0 ? 0 : (c >= nc ? nc - 1 : c);
+}
+
 void mpm_depth_friction(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc,
                         mpm_particles *p, double *top, int nt)
 {
@@ -25,8 +32,7 @@ void mpm_depth_friction(const mpm_grid *g, const mpm_material *m, const mpm_bc *
         for (int c = 0; c < nc; c++) mine[c] = -INFINITY;
         const ptrdiff_t i0 = n * t / nt, i1 = n * (t + 1) / nt;
         for (ptrdiff_t i = i0; i < i1; i++) {
-            int c = (int)floor((p->x[2 * i] - g->ox) * g->inv_h);
-            c = c < 0 ? 0 : (c >= nc ? nc - 1 : c);
+            const int c = column_of(g, p->x[2 * i], nc);
             if (p->x[2 * i + 1] > mine[c]) mine[c] = p->x[2 * i + 1];
         }
     }
@@ -36,8 +42,6 @@ void mpm_depth_friction(const mpm_grid *g, const mpm_material *m, const mpm_bc *
     const double inv_len = 1.0 / m->df_len, base = bc->y_lo - m->df_half;
 #pragma omp parallel for num_threads(nt) schedule(static)
     for (ptrdiff_t i = 0; i < n; i++) {
-        int c = (int)floor((p->x[2 * i] - g->ox) * g->inv_h);
-        c = c < 0 ? 0 : (c >= nc ? nc - 1 : c);
-        p->dmu[i] = m->df_rise * exp(-(top[c] - base) * inv_len);
+        p->dmu[i] = m->df_rise * exp(-(top[column_of(g, p->x[2 * i], nc)] - base) * inv_len);
     }
 }

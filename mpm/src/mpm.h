@@ -274,7 +274,8 @@ void mpm_obstacle_node(const mpm_grid *g, const mpm_bc *bc, const double *g_node
                        double *v, double impulse[3]);
 
 /* constitutive.c: stress update of one particle from its velocity gradient; g its state
- * under the hysteretic mu(I) (constitutive.h 7.; NULL otherwise) */
+ * under the hysteretic mu(I) or the dilatant one's packing state (constitutive.h 7., 8.;
+ * NULL otherwise), dmu its layer-depth friction (9.; 0 without it) */
 void mpm_stress_update(const mpm_material *m, double s[4], const double L[4], double hoop_rate,
                        double rho, double dt, double *g, double dmu);
 
@@ -342,14 +343,16 @@ void mpm_xpic_prepare(mpm_xpic *x, const mpm_grid *g, const mpm_bc *now, const m
                       const mpm_box *tbox, const mpm_box *bbox);
 void mpm_xpic_apply(const mpm_xpic *x, mpm_particles *p, int nt);
 
+/* depth.c: each particle's layer-depth friction into p->dmu from the column tops (top:
+ * nt x (nx - 1) doubles of workspace) */
+void mpm_depth_friction(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc,
+                        mpm_particles *p, double *top, int nt);
 /* step.c: n_steps in the step order `order`; returns STATUS_* (or STATUS_NO_MEMORY) and the steps
  * done. sort_every > 0 sorts the particles by cell every that many steps (they are handed back in
  * the caller's order); 0 never sorts. pressure = PRESSURE_LINEAR projects the pressure after every
  * stress update (pressure.c). xpic > 0 replaces the FLIP/PIC blend by XPIC(xpic) (flip
  * must be 1; xpic.c) on the steps whose index k = round(t0 / dt) + step is a multiple of
  * xpic_every >= 1 (1: every step), pure FLIP on the others; 0 keeps the blend. */
-void mpm_depth_friction(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc,
-                        mpm_particles *p, double *top, int nt); /* depth.c */
 int mpm_advance(const mpm_grid *g, const mpm_material *m, const mpm_bc *bc, mpm_particles *p,
                 double *g_node, double *g_work, double t0, double dt, double flip, long n_steps,
                 int threads, int sort_every, int pressure, int order, int xpic, long xpic_every,
